@@ -1,0 +1,1 @@
+//! Scenarios: the TOML schema of an experiment and its seeded trial plans.

@@ -1,0 +1,1 @@
+//! The eye-in-hand RGB-D camera: pinhole model, rendering, sensor noise and point clouds.
