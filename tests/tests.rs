@@ -1,0 +1,3 @@
+//! Integration tests of graspbench, one binary with a module per topic.
+
+mod robot;
