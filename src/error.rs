@@ -76,11 +76,6 @@ fn toml_error(path: &Path, text: &str, e: &toml::de::Error, field: String) -> In
     InputError::new(path, field, message)
 }
 
-/// Collects validation problems of one file, reporting the first.
-pub(crate) fn ensure(ok: bool, file: &Path, field: &str, reason: impl FnOnce() -> String) -> Result<(), InputError> {
-    if ok { Ok(()) } else { Err(InputError::new(file, field, reason())) }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

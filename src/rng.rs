@@ -26,6 +26,8 @@ pub enum Stream {
     Appearance = 5,
     /// Anything a data-set generator needs beyond the above.
     Dataset = 6,
+    /// The distractor set of a trial when it is drawn at random.
+    Distractors = 7,
 }
 
 /// Mixes the scenario seed and the trial index into a 64-bit trial seed (SplitMix64 finaliser).

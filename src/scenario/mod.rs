@@ -1,1 +1,8 @@
 //! Scenarios: the TOML schema of an experiment and its seeded trial plans.
+
+pub mod instruction;
+pub mod plan;
+pub mod spec;
+
+pub use plan::{ObjectPlacement, PlanObject, TrialPlan, make_plan, select_trials};
+pub use spec::{LoadedScenario, Scenario};

@@ -1,0 +1,258 @@
+//! Trial plans: for each trial of a scenario, its target, distractors, instruction and the
+//! poses the objects are dropped from, all drawn from the scenario seed and the trial index.
+
+use std::collections::BTreeMap;
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use super::instruction::word_instruction;
+use super::spec::{Cycling, LoadedScenario};
+use crate::error::InputError;
+use crate::rng::{Stream, TrialRng, trial_rng, trial_seed};
+
+/// What the planner needs to know of a catalogue object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanObject {
+    /// Radius of the smallest circle about the object's origin that holds its footprint, for
+    /// any yaw, metres.
+    pub footprint_radius_m: f32,
+    /// Names and synonyms for instructions, the preferred first.
+    pub names: Vec<String>,
+    /// Colour words for instructions (may be empty).
+    pub colour_words: Vec<String>,
+}
+
+/// Where one object is dropped from.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ObjectPlacement {
+    /// Catalogue name.
+    pub object: String,
+    /// Position of the object's origin in the world's xy plane, metres.
+    pub position_m: [f32; 2],
+    /// Rotation about the world's z, radians.
+    pub yaw_rad: f32,
+}
+
+/// One planned trial.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialPlan {
+    /// Index of the trial in the scenario (stable whatever `--trials` or `--shard` select).
+    pub index: usize,
+    /// The group's name.
+    pub group: String,
+    /// The trial's number within its group, from 0.
+    pub trial_in_group: usize,
+    /// The object to grasp.
+    pub target: String,
+    /// The other objects in the scene.
+    pub distractors: Vec<String>,
+    /// The English instruction given to the perception.
+    pub instruction: String,
+    /// The trial's seed (derived from the scenario seed and the index).
+    pub seed: u64,
+    /// Drop poses, target first, then the distractors.
+    pub placements: Vec<ObjectPlacement>,
+}
+
+/// Makes the plan of every trial of a scenario, in scenario order.
+///
+/// `objects` must hold every object of `objects.set`; `seed` is the scenario seed (the file's
+/// or `--seed`'s).
+pub fn make_plan(
+    scenario: &LoadedScenario,
+    objects: &BTreeMap<String, PlanObject>,
+    seed: u64,
+) -> Result<Vec<TrialPlan>, InputError> {
+    let s = &scenario.scenario;
+    for (i, name) in s.objects.set.iter().enumerate() {
+        if !objects.contains_key(name) {
+            return Err(InputError::new(
+                &scenario.path,
+                format!("objects.set[{i}]"),
+                format!("`{name}` is not in the catalogue {}", scenario.catalog_path().display()),
+            ));
+        }
+    }
+    let mut plans = Vec::new();
+    for (g, group) in s.trials.groups.iter().enumerate() {
+        let pool = scenario.distractor_pool(group);
+        let combos = combinations(pool.len(), s.trials.distractors);
+        for k in 0..group.trials {
+            let index = plans.len();
+            let distractors: Vec<String> = match s.trials.cycling {
+                Cycling::Combinations => combos[k % combos.len()].iter().map(|&i| pool[i].clone()).collect(),
+                Cycling::Random => {
+                    let mut rng = trial_rng(seed, index as u64, Stream::Distractors);
+                    random_subset(&mut rng, pool.len(), s.trials.distractors)
+                        .into_iter()
+                        .map(|i| pool[i].clone())
+                        .collect()
+                }
+            };
+            let target = objects.get(&group.target).expect("checked above");
+            let mut rng = trial_rng(seed, index as u64, Stream::Instruction);
+            let instruction = word_instruction(&s.instructions, target, &mut rng);
+            let mut names = vec![group.target.clone()];
+            names.extend(distractors.iter().cloned());
+            let placements = place(scenario, objects, &names, seed, index).map_err(|reason| {
+                InputError::new(&scenario.path, format!("trials.groups[{g}]"), format!("trial {index}: {reason}"))
+            })?;
+            plans.push(TrialPlan {
+                index,
+                group: group.display_name().to_string(),
+                trial_in_group: k,
+                target: group.target.clone(),
+                distractors,
+                instruction,
+                seed: trial_seed(seed, index as u64),
+                placements,
+            });
+        }
+    }
+    Ok(plans)
+}
+
+/// Samples drop poses by rejection: uniform in the region shrunk by each footprint, no two
+/// footprints closer than the minimum gap. Restarts the whole scene when one object finds no
+/// place, so that the result does not depend on a lucky order.
+fn place(
+    scenario: &LoadedScenario,
+    objects: &BTreeMap<String, PlanObject>,
+    names: &[String],
+    seed: u64,
+    index: usize,
+) -> Result<Vec<ObjectPlacement>, String> {
+    let p = &scenario.scenario.placement;
+    let mut rng = trial_rng(seed, index as u64, Stream::Placement);
+    const RESTARTS: u32 = 50;
+    'restart: for _ in 0..RESTARTS {
+        let mut placed: Vec<(ObjectPlacement, f32)> = Vec::with_capacity(names.len());
+        for name in names {
+            let radius = objects[name].footprint_radius_m;
+            let half = [0.5 * p.region_size_m[0] - radius, 0.5 * p.region_size_m[1] - radius];
+            if half[0] < 0.0 || half[1] < 0.0 {
+                return Err(format!(
+                    "`{name}` (footprint radius {radius:.3} m) does not fit in the region {:?} m",
+                    p.region_size_m
+                ));
+            }
+            let mut found = None;
+            for _ in 0..p.max_tries {
+                let x = p.region_center_m[0] + rng.random_range(-half[0]..=half[0]);
+                let y = p.region_center_m[1] + rng.random_range(-half[1]..=half[1]);
+                let clear = placed.iter().all(|(o, r)| {
+                    let d = ((o.position_m[0] - x).powi(2) + (o.position_m[1] - y).powi(2)).sqrt();
+                    d >= r + radius + p.min_gap_m
+                });
+                if clear {
+                    found = Some([x, y]);
+                    break;
+                }
+            }
+            let Some(position_m) = found else { continue 'restart };
+            let yaw_rad =
+                if p.random_yaw { rng.random_range(-std::f32::consts::PI..std::f32::consts::PI) } else { 0.0 };
+            placed.push((ObjectPlacement { object: name.clone(), position_m, yaw_rad }, radius));
+        }
+        return Ok(placed.into_iter().map(|(o, _)| o).collect());
+    }
+    Err(format!(
+        "found no placement of {names:?} with {} m gaps in the region {:?} m after {RESTARTS} restarts",
+        p.min_gap_m, p.region_size_m
+    ))
+}
+
+/// Every k-subset of 0..n in lexicographic order.
+pub fn combinations(n: usize, k: usize) -> Vec<Vec<usize>> {
+    let mut out = Vec::new();
+    let mut current = Vec::with_capacity(k);
+    fn rec(start: usize, n: usize, k: usize, current: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+        if current.len() == k {
+            out.push(current.clone());
+            return;
+        }
+        for i in start..n {
+            if n - i < k - current.len() {
+                break;
+            }
+            current.push(i);
+            rec(i + 1, n, k, current, out);
+            current.pop();
+        }
+    }
+    rec(0, n, k, &mut current, &mut out);
+    out
+}
+
+/// A uniformly random k-subset of 0..n, sorted (partial Fisher-Yates).
+fn random_subset(rng: &mut TrialRng, n: usize, k: usize) -> Vec<usize> {
+    let mut all: Vec<usize> = (0..n).collect();
+    for i in 0..k {
+        let j = rng.random_range(i..n);
+        all.swap(i, j);
+    }
+    let mut out = all[..k].to_vec();
+    out.sort_unstable();
+    out
+}
+
+/// Which trials a run executes: the first `limit` in group-interleaved order (the first trial
+/// of every group, then the second, ...), then every `count`-th of those from `shard`.
+///
+/// Returns trial indices in execution order. Trial contents never depend on the selection.
+pub fn select_trials(plans: &[TrialPlan], limit: Option<usize>, shard: Option<(usize, usize)>) -> Vec<usize> {
+    let mut by_group: Vec<(String, Vec<usize>)> = Vec::new();
+    for p in plans {
+        match by_group.iter_mut().find(|(g, _)| *g == p.group) {
+            Some((_, v)) => v.push(p.index),
+            None => by_group.push((p.group.clone(), vec![p.index])),
+        }
+    }
+    let selected: Vec<usize> = match limit {
+        Some(n) if n < plans.len() => {
+            let depth = by_group.iter().map(|(_, v)| v.len()).max().unwrap_or(0);
+            let mut order = Vec::with_capacity(plans.len());
+            for k in 0..depth {
+                for (_, v) in &by_group {
+                    if let Some(&i) = v.get(k) {
+                        order.push(i);
+                    }
+                }
+            }
+            let mut first: Vec<usize> = order.into_iter().take(n).collect();
+            first.sort_unstable();
+            first
+        }
+        _ => plans.iter().map(|p| p.index).collect(),
+    };
+    match shard {
+        Some((i, n)) => selected.into_iter().enumerate().filter(|(j, _)| j % n == i).map(|(_, t)| t).collect(),
+        None => selected,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn combinations_of_five_choose_three() {
+        let c = combinations(5, 3);
+        assert_eq!(c.len(), 10);
+        assert_eq!(c[0], vec![0, 1, 2]);
+        assert_eq!(c[9], vec![2, 3, 4]);
+        assert_eq!(combinations(3, 0), vec![Vec::<usize>::new()]);
+        assert!(combinations(2, 3).is_empty());
+    }
+
+    #[test]
+    fn random_subsets_are_sorted_and_distinct() {
+        let mut rng = trial_rng(1, 2, Stream::Placement);
+        for _ in 0..100 {
+            let s = random_subset(&mut rng, 5, 3);
+            assert_eq!(s.len(), 3);
+            assert!(s.windows(2).all(|w| w[0] < w[1]));
+        }
+    }
+}

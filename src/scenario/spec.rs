@@ -1,0 +1,533 @@
+//! The scenario file: the TOML schema of one experiment, with every default documented.
+//!
+//! Paths in a scenario are relative to the scenario file's folder. Unknown fields are errors,
+//! so that a typo never silently falls back to a default.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{InputError, parse_toml, read_text};
+use crate::geometry::{Material, Texture};
+
+/// One experiment: the world, the trials and how they are observed.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// A short name used in reports (required).
+    pub name: String,
+    /// What the scenario reproduces (default: empty).
+    #[serde(default)]
+    pub description: String,
+    /// The seed of every random choice; `--seed` overrides it (required; 0 is a valid seed).
+    pub seed: u64,
+    /// The object catalogue (default: `../assets/objects/catalog.toml`).
+    #[serde(default = "default_catalog")]
+    pub catalog: PathBuf,
+    /// The table (default: see [`Table`]).
+    #[serde(default)]
+    pub table: Table,
+    /// The robot and where it stands (default: see [`Robot`]).
+    #[serde(default)]
+    pub robot: Robot,
+    /// The objects a trial may use (required).
+    pub objects: Objects,
+    /// Where and how objects are dropped (default: see [`Placement`]).
+    #[serde(default)]
+    pub placement: Placement,
+    /// The trials: groups, targets and distractors (required).
+    pub trials: Trials,
+    /// How instructions are worded (default: see [`Instructions`]).
+    #[serde(default)]
+    pub instructions: Instructions,
+    /// Where the eye-in-hand camera looks from before a grasp (default: see [`Observation`]).
+    #[serde(default)]
+    pub observation: Observation,
+    /// Physics engine settings (default: see [`Physics`]).
+    #[serde(default)]
+    pub physics: Physics,
+}
+
+fn default_catalog() -> PathBuf {
+    PathBuf::from("../assets/objects/catalog.toml")
+}
+
+/// The table: a static box whose top face is the world's z = 0 plane.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Table {
+    /// Edge lengths x, y, z in metres (default: `[1.2, 0.8, 0.05]`).
+    #[serde(default = "default_table_size")]
+    pub size_m: [f32; 3],
+    /// Centre of the top face in the world's xy plane, metres (default: `[0, 0]`).
+    #[serde(default)]
+    pub center_m: [f32; 2],
+    /// Friction coefficient of the top, 0.4-0.8 per the rules (default: 0.6).
+    #[serde(default = "default_table_friction")]
+    pub friction: f32,
+    /// Appearance (default: light wood with grain).
+    #[serde(default = "default_table_material")]
+    pub material: Material,
+}
+
+fn default_table_size() -> [f32; 3] {
+    [1.2, 0.8, 0.05]
+}
+
+fn default_table_friction() -> f32 {
+    0.6
+}
+
+fn default_table_material() -> Material {
+    Material {
+        rgb: [0.62, 0.45, 0.28],
+        texture: Texture::Grain { amount: 0.12, period_m: 0.012 },
+        specular: 0.05,
+        shininess: 8.0,
+    }
+}
+
+impl Default for Table {
+    fn default() -> Self {
+        Self {
+            size_m: default_table_size(),
+            center_m: [0.0, 0.0],
+            friction: default_table_friction(),
+            material: default_table_material(),
+        }
+    }
+}
+
+/// The robot: its setup file (arm URDF, gripper URDF, IK parameters) and its base pose.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// The robot setup file (default: `../assets/robots/kr5_ag95.toml`).
+    #[serde(default = "default_robot_setup")]
+    pub setup: PathBuf,
+    /// Position of the arm's base frame in the world, metres (default: `[-0.75, 0, 0]`: bolted
+    /// to the table's level, 0.15 m behind its -x edge, facing +x).
+    #[serde(default = "default_base_position")]
+    pub base_position_m: [f32; 3],
+    /// Rotation of the base about the world's z, degrees (default: 0, arm facing +x).
+    #[serde(default)]
+    pub base_yaw_deg: f32,
+    /// Scale applied to the URDF joint velocity limits, in (0, 1] (default: 0.5).
+    #[serde(default = "default_velocity_scale")]
+    pub velocity_scale: f32,
+}
+
+fn default_robot_setup() -> PathBuf {
+    PathBuf::from("../assets/robots/kr5_ag95.toml")
+}
+
+fn default_base_position() -> [f32; 3] {
+    [-0.75, 0.0, 0.0]
+}
+
+fn default_velocity_scale() -> f32 {
+    0.5
+}
+
+impl Default for Robot {
+    fn default() -> Self {
+        Self {
+            setup: default_robot_setup(),
+            base_position_m: default_base_position(),
+            base_yaw_deg: 0.0,
+            velocity_scale: default_velocity_scale(),
+        }
+    }
+}
+
+/// The objects of the scenario.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Objects {
+    /// Catalogue names of the objects trials may use; distractor pools are drawn from it, in
+    /// this order (required, at least one).
+    pub set: Vec<String>,
+}
+
+/// Where objects are dropped and how long they may take to settle.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Placement {
+    /// Centre of the placement region on the table, world xy metres (default: `[0, 0]`).
+    #[serde(default)]
+    pub region_center_m: [f32; 2],
+    /// Size of the region in x and y, metres; an object's whole footprint circle stays inside
+    /// (default: `[0.5, 0.4]`).
+    #[serde(default = "default_region_size")]
+    pub region_size_m: [f32; 2],
+    /// Smallest gap between the footprint circles of two objects, metres (default: 0.02).
+    #[serde(default = "default_min_gap")]
+    pub min_gap_m: f32,
+    /// Whether each object gets a uniformly random yaw (default: true).
+    #[serde(default = "default_true")]
+    pub random_yaw: bool,
+    /// Height of an object's lowest point above the table when it is dropped, metres
+    /// (default: 0.01).
+    #[serde(default = "default_drop_height")]
+    pub drop_height_m: f32,
+    /// Longest simulated time to wait for the scene to come to rest, seconds (default: 3.0).
+    #[serde(default = "default_settle_max")]
+    pub settle_max_s: f32,
+    /// Rejection-sampling attempts per object before the placement is reported as impossible
+    /// (default: 1000).
+    #[serde(default = "default_max_tries")]
+    pub max_tries: u32,
+}
+
+fn default_region_size() -> [f32; 2] {
+    [0.5, 0.4]
+}
+
+fn default_min_gap() -> f32 {
+    0.02
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_drop_height() -> f32 {
+    0.01
+}
+
+fn default_settle_max() -> f32 {
+    3.0
+}
+
+fn default_max_tries() -> u32 {
+    1000
+}
+
+impl Default for Placement {
+    fn default() -> Self {
+        Self {
+            region_center_m: [0.0, 0.0],
+            region_size_m: default_region_size(),
+            min_gap_m: default_min_gap(),
+            random_yaw: true,
+            drop_height_m: default_drop_height(),
+            settle_max_s: default_settle_max(),
+            max_tries: default_max_tries(),
+        }
+    }
+}
+
+/// How distractor sets are chosen for the trials of a group.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Cycling {
+    /// Every k-combination of the pool in lexicographic order, repeated (default; the paper's
+    /// "cycled" distractors: with 5 candidates and 3 per scene, the 10 triples in turn).
+    #[default]
+    Combinations,
+    /// A uniformly random k-subset per trial, from the trial's seed.
+    Random,
+}
+
+/// The trial structure: groups of trials, each with a target.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trials {
+    /// Distractors per scene (default: 3).
+    #[serde(default = "default_distractors")]
+    pub distractors: usize,
+    /// How distractor sets are chosen (default: `combinations`).
+    #[serde(default)]
+    pub cycling: Cycling,
+    /// The groups, run and reported in this order (required, at least one).
+    pub groups: Vec<Group>,
+}
+
+fn default_distractors() -> usize {
+    3
+}
+
+/// One group of trials with the same target.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Group {
+    /// Name in reports (default: the target's name).
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The catalogue name of the object to grasp; must be in `objects.set` (required).
+    pub target: String,
+    /// Number of trials (required, at least one).
+    pub trials: usize,
+    /// Candidate distractors (default: every other object of `objects.set`, in its order).
+    #[serde(default)]
+    pub distractor_pool: Option<Vec<String>>,
+}
+
+impl Group {
+    /// The group's name in reports.
+    pub fn display_name(&self) -> &str {
+        self.name.as_deref().unwrap_or(&self.target)
+    }
+}
+
+/// How the instruction of a trial is worded.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Instructions {
+    /// Templates; `{name}` becomes one of the target's names, `{colour}` one of its colour
+    /// words (default: `["grasp the {colour} {name}", "pick up the {name}"]`).
+    #[serde(default = "default_templates")]
+    pub templates: Vec<String>,
+    /// Use only the first name of each object, no synonyms (default: false).
+    #[serde(default)]
+    pub first_name_only: bool,
+}
+
+fn default_templates() -> Vec<String> {
+    vec!["grasp the {colour} {name}".into(), "pick up the {name}".into()]
+}
+
+impl Default for Instructions {
+    fn default() -> Self {
+        Self { templates: default_templates(), first_name_only: false }
+    }
+}
+
+/// The observation pose: where the eye-in-hand camera looks from before a grasp.
+///
+/// The arm is moved (by inverse kinematics) so that the camera's optical centre is at
+/// `camera_position_m` and its optical axis points at `look_at_m`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Observation {
+    /// Camera position in the world, metres (default: `[0, 0, 0.6]`, 0.6 m above the table).
+    #[serde(default = "default_camera_position")]
+    pub camera_position_m: [f32; 3],
+    /// The point the optical axis goes through, metres (default: `[0, 0, 0]`).
+    #[serde(default)]
+    pub look_at_m: [f32; 3],
+}
+
+fn default_camera_position() -> [f32; 3] {
+    [0.0, 0.0, 0.6]
+}
+
+impl Default for Observation {
+    fn default() -> Self {
+        Self { camera_position_m: default_camera_position(), look_at_m: [0.0, 0.0, 0.0] }
+    }
+}
+
+/// Physics engine settings; the rules of the simulation bound them (see DESIGN.md).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Physics {
+    /// Time step in seconds, at most 1/240 (default: 1/240).
+    #[serde(default = "default_dt")]
+    pub dt_s: f32,
+    /// Solver iterations per step (default: 4, Rapier's default).
+    #[serde(default = "default_solver_iterations")]
+    pub solver_iterations: usize,
+    /// Natural frequency of contact constraints in Hz (default: 200). Rapier's default of 30 Hz
+    /// lets fingers sink into light objects; 100-300 Hz holds them.
+    #[serde(default = "default_contact_hz")]
+    pub contact_natural_frequency_hz: f32,
+    /// Penetration the solver leaves uncorrected, metres (default: 0.0005).
+    #[serde(default = "default_allowed_error")]
+    pub allowed_penetration_m: f32,
+    /// Gravity along -z, m/s^2 (default: 9.81).
+    #[serde(default = "default_gravity")]
+    pub gravity_m_s2: f32,
+}
+
+fn default_dt() -> f32 {
+    1.0 / 240.0
+}
+
+fn default_solver_iterations() -> usize {
+    4
+}
+
+fn default_contact_hz() -> f32 {
+    200.0
+}
+
+fn default_allowed_error() -> f32 {
+    0.0005
+}
+
+fn default_gravity() -> f32 {
+    9.81
+}
+
+impl Default for Physics {
+    fn default() -> Self {
+        Self {
+            dt_s: default_dt(),
+            solver_iterations: default_solver_iterations(),
+            contact_natural_frequency_hz: default_contact_hz(),
+            allowed_penetration_m: default_allowed_error(),
+            gravity_m_s2: default_gravity(),
+        }
+    }
+}
+
+/// A scenario read from a file, with the file's folder for resolving relative paths.
+#[derive(Clone, Debug)]
+pub struct LoadedScenario {
+    /// The scenario file.
+    pub path: PathBuf,
+    /// Its content.
+    pub scenario: Scenario,
+}
+
+impl LoadedScenario {
+    /// Reads and parses a scenario file (validation against the catalogue happens when the
+    /// trial plan is made, see [`crate::scenario::plan`]).
+    pub fn load(path: &Path) -> Result<Self, InputError> {
+        let text = read_text(path)?;
+        let scenario: Scenario = parse_toml(path, &text)?;
+        let loaded = Self { path: path.to_path_buf(), scenario };
+        loaded.validate()?;
+        Ok(loaded)
+    }
+
+    /// A path of the scenario resolved against the scenario file's folder.
+    pub fn resolve(&self, relative: &Path) -> PathBuf {
+        if relative.is_absolute() {
+            relative.to_path_buf()
+        } else {
+            self.path.parent().unwrap_or(Path::new(".")).join(relative)
+        }
+    }
+
+    /// The catalogue path, resolved.
+    pub fn catalog_path(&self) -> PathBuf {
+        self.resolve(&self.scenario.catalog)
+    }
+
+    /// The robot setup path, resolved.
+    pub fn robot_setup_path(&self) -> PathBuf {
+        self.resolve(&self.scenario.robot.setup)
+    }
+
+    /// Checks what can be checked without the catalogue: ranges, the rules of the simulation,
+    /// and the consistency of groups with the object set.
+    fn validate(&self) -> Result<(), InputError> {
+        let s = &self.scenario;
+        let file = &self.path;
+        let err = |field: &str, reason: String| Err(InputError::new(file, field, reason));
+        if s.name.trim().is_empty() {
+            return err("name", "expected a non-empty name".into());
+        }
+        let t = &s.table;
+        if t.size_m.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return err("table.size_m", format!("expected three positive lengths, got {:?}", t.size_m));
+        }
+        if !(0.4..=0.8).contains(&t.friction) {
+            return err("table.friction", format!("expected 0.4..=0.8 (rule 2 of the simulation), got {}", t.friction));
+        }
+        if !(s.robot.velocity_scale > 0.0 && s.robot.velocity_scale <= 1.0) {
+            return err("robot.velocity_scale", format!("expected a factor in (0, 1], got {}", s.robot.velocity_scale));
+        }
+        if s.objects.set.is_empty() {
+            return err("objects.set", "expected at least one object".into());
+        }
+        for (i, a) in s.objects.set.iter().enumerate() {
+            if s.objects.set[..i].contains(a) {
+                return err(&format!("objects.set[{i}]"), format!("`{a}` is listed twice"));
+            }
+        }
+        let p = &s.placement;
+        if p.region_size_m.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+            return err("placement.region_size_m", format!("expected two positive lengths, got {:?}", p.region_size_m));
+        }
+        for k in 0..2 {
+            let half_region = 0.5 * p.region_size_m[k];
+            let half_table = 0.5 * t.size_m[k];
+            let offset = (p.region_center_m[k] - t.center_m[k]).abs();
+            if offset + half_region > half_table + 1e-6 {
+                return err("placement.region_size_m", "the placement region reaches beyond the table".into());
+            }
+        }
+        if !(p.min_gap_m >= 0.0) {
+            return err("placement.min_gap_m", format!("expected a gap >= 0, got {}", p.min_gap_m));
+        }
+        if !(p.drop_height_m >= 0.0 && p.drop_height_m <= 0.5) {
+            return err("placement.drop_height_m", format!("expected 0..=0.5 m, got {}", p.drop_height_m));
+        }
+        if !(p.settle_max_s > 0.0) {
+            return err("placement.settle_max_s", format!("expected a positive time, got {}", p.settle_max_s));
+        }
+        if s.trials.groups.is_empty() {
+            return err("trials.groups", "expected at least one group".into());
+        }
+        for (i, g) in s.trials.groups.iter().enumerate() {
+            let field = format!("trials.groups[{i}]");
+            if !s.objects.set.contains(&g.target) {
+                return err(
+                    &format!("{field}.target"),
+                    format!("`{}` is not in objects.set {:?}", g.target, s.objects.set),
+                );
+            }
+            if g.trials == 0 {
+                return err(&format!("{field}.trials"), "expected at least one trial".into());
+            }
+            let pool = self.distractor_pool(g);
+            for d in &pool {
+                if !s.objects.set.contains(d) {
+                    return err(&format!("{field}.distractor_pool"), format!("`{d}` is not in objects.set"));
+                }
+                if d == &g.target {
+                    return err(
+                        &format!("{field}.distractor_pool"),
+                        format!("the target `{d}` cannot be its own distractor"),
+                    );
+                }
+            }
+            if pool.len() < s.trials.distractors {
+                return err(
+                    &format!("{field}.distractor_pool"),
+                    format!(
+                        "{} distractors per scene requested but the pool holds {}",
+                        s.trials.distractors,
+                        pool.len()
+                    ),
+                );
+            }
+        }
+        if s.instructions.templates.is_empty() {
+            return err("instructions.templates", "expected at least one template".into());
+        }
+        for (i, t) in s.instructions.templates.iter().enumerate() {
+            if !t.contains("{name}") {
+                return err(&format!("instructions.templates[{i}]"), format!("`{t}` must contain {{name}}"));
+            }
+        }
+        let ph = &s.physics;
+        if !(ph.dt_s > 0.0 && ph.dt_s <= 1.0 / 240.0 + 1e-9) {
+            return err(
+                "physics.dt_s",
+                format!("expected 0 < dt <= 1/240 s (rule 3 of the simulation), got {}", ph.dt_s),
+            );
+        }
+        if ph.solver_iterations == 0 {
+            return err("physics.solver_iterations", "expected at least 1".into());
+        }
+        if !(ph.contact_natural_frequency_hz > 0.0) {
+            return err("physics.contact_natural_frequency_hz", "expected a positive frequency".into());
+        }
+        if !(ph.gravity_m_s2 > 0.0) {
+            return err("physics.gravity_m_s2", "expected a positive gravity".into());
+        }
+        Ok(())
+    }
+
+    /// The distractor candidates of a group: its own pool, or every other object of the set.
+    pub fn distractor_pool(&self, group: &Group) -> Vec<String> {
+        match &group.distractor_pool {
+            Some(pool) => pool.clone(),
+            None => self.scenario.objects.set.iter().filter(|o| **o != group.target).cloned().collect(),
+        }
+    }
+}
