@@ -1,0 +1,9 @@
+//! The commands of the command line, one file each; each returns `anyhow::Result<()>` and
+//! signals a failed check with [`crate::error::CheckFailed`].
+
+pub mod assets;
+pub mod run;
+pub mod settle;
+mod shard;
+
+pub use shard::resolve_shard;

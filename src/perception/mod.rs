@@ -1,0 +1,3 @@
+//! Perception: grounding the instruction in the image, detecting grasps, selecting one.
+
+pub mod grasp;
