@@ -65,7 +65,7 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(path: &Path, text: &str) -> Re
 }
 
 fn toml_error(path: &Path, text: &str, e: &toml::de::Error, field: String) -> InputError {
-    let line = e.span().map(|span| text[..span.start.min(text.len())].lines().count().max(1));
+    let line = e.span().map(|span| text[..span.start.min(text.len())].matches('\n').count() + 1);
     let message = e.message().trim().to_string();
     let field = match (field.is_empty(), line) {
         (false, Some(line)) => format!("{field} (line {line})"),

@@ -212,11 +212,7 @@ impl TriMesh {
                 }
             }
         }
-        // With the profile bottom-to-top and phi counter-clockwise, the winding above faces
-        // inward; flip so that normals point out.
-        for t in &mut triangles {
-            t.swap(1, 2);
-        }
+        // Bottom-to-top profile and counter-clockwise phi: these windings face outward.
         TriMesh { positions, triangles }
     }
 }
