@@ -32,4 +32,6 @@ pub mod scenario;
 pub mod scene;
 pub mod sensor;
 
+pub mod judge;
+
 pub mod cli;

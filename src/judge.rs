@@ -1,0 +1,223 @@
+//! The judge: a trial's outcome, from the physics state only (rule 6 of the simulation).
+//!
+//! Success: after lifting, the target is at least [`LIFT_SUCCESS_M`] above its resting height,
+//! touches both finger pads, stays so through the hold, and no other object was lifted.
+//! Every failure has a kind and the numbers that explain it.
+
+use serde::{Deserialize, Serialize};
+
+/// The height above its resting height the target must reach, metres.
+pub const LIFT_SUCCESS_M: f32 = 0.10;
+/// Rise above its resting height that counts a non-target object as lifted, metres.
+pub const OTHER_LIFTED_M: f32 = 0.03;
+
+/// Why a trial failed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FailureKind {
+    /// Grounding found no object for the instruction.
+    NoTarget,
+    /// No grasp on the target survived detection and selection.
+    NoGrasp,
+    /// No grasp on the target could be reached within the joint limits.
+    Unreachable,
+    /// The arm or gripper struck another object or the table before closing.
+    Collision,
+    /// The gripper closed on nothing.
+    Empty,
+    /// The gripper closed on, or lifted, an object other than the target.
+    WrongObject,
+    /// The target was held after closing but lost during the lift or the hold.
+    Slipped,
+    /// The trial raised an error or the simulation went numerically unstable.
+    Error,
+}
+
+impl FailureKind {
+    /// Every kind, in report order.
+    pub const ALL: [FailureKind; 8] = [
+        FailureKind::NoTarget,
+        FailureKind::NoGrasp,
+        FailureKind::Unreachable,
+        FailureKind::Collision,
+        FailureKind::Empty,
+        FailureKind::WrongObject,
+        FailureKind::Slipped,
+        FailureKind::Error,
+    ];
+
+    /// The snake_case name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            FailureKind::NoTarget => "no_target",
+            FailureKind::NoGrasp => "no_grasp",
+            FailureKind::Unreachable => "unreachable",
+            FailureKind::Collision => "collision",
+            FailureKind::Empty => "empty",
+            FailureKind::WrongObject => "wrong_object",
+            FailureKind::Slipped => "slipped",
+            FailureKind::Error => "error",
+        }
+    }
+}
+
+impl std::fmt::Display for FailureKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The numbers behind a verdict.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Evidence {
+    /// The target's height above its resting height at the end of the lift, metres.
+    pub lift_height_m: Option<f32>,
+    /// The target's height above its resting height at the end of the hold, metres.
+    pub final_height_m: Option<f32>,
+    /// Whether the target touched both pads at the end of the hold.
+    pub both_pads_at_end: Option<bool>,
+    /// Gripper opening after closing, metres.
+    pub width_after_close_m: Option<f32>,
+    /// Normal force between the pads and the target after closing, newtons per pad.
+    pub pad_forces_n: Option<[f32; 2]>,
+    /// The first body struck by the arm or gripper before closing.
+    pub first_struck: Option<String>,
+    /// The phase in which it was struck or in which the trial ended.
+    pub phase: Option<String>,
+    /// The objects other than the target that rose, and by how much, metres.
+    pub others_lifted: Vec<(String, f32)>,
+    /// What the gripper held, if not the target.
+    pub held: Option<String>,
+    /// A free-text detail (an error message, the IK's reason).
+    pub detail: Option<String>,
+}
+
+/// The verdict on a trial.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Verdict {
+    /// Whether the grasp succeeded.
+    pub success: bool,
+    /// Why not, when it did not.
+    pub failure: Option<FailureKind>,
+    /// The numbers.
+    pub evidence: Evidence,
+}
+
+impl Verdict {
+    /// A success.
+    pub fn success(evidence: Evidence) -> Self {
+        Self { success: true, failure: None, evidence }
+    }
+
+    /// A failure of a kind.
+    pub fn failure(kind: FailureKind, evidence: Evidence) -> Self {
+        Self { success: false, failure: Some(kind), evidence }
+    }
+}
+
+/// What the judge reads at the end of the hold, from the physics state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HoldObservation {
+    /// Target height above rest at the end of the lift, metres.
+    pub lift_height_m: f32,
+    /// Target height above rest at the end of the hold, metres.
+    pub final_height_m: f32,
+    /// Whether the target touched each pad at the end of the hold.
+    pub target_touches_pads: [bool; 2],
+    /// Whether the target touched both pads right after closing.
+    pub target_held_after_close: bool,
+    /// Other objects touching both pads after closing.
+    pub other_held_after_close: Option<String>,
+    /// Other objects and their rise above rest at the end of the hold, metres.
+    pub others_rise_m: Vec<(String, f32)>,
+    /// Opening after closing, metres.
+    pub width_after_close_m: f32,
+    /// Pad forces on the target after closing, newtons.
+    pub pad_forces_n: [f32; 2],
+}
+
+/// Judges the end of a trial that executed its grasp through the hold.
+pub fn judge_hold(obs: &HoldObservation) -> Verdict {
+    let others_lifted: Vec<(String, f32)> =
+        obs.others_rise_m.iter().filter(|(_, h)| *h >= OTHER_LIFTED_M).cloned().collect();
+    let evidence = Evidence {
+        lift_height_m: Some(obs.lift_height_m),
+        final_height_m: Some(obs.final_height_m),
+        both_pads_at_end: Some(obs.target_touches_pads[0] && obs.target_touches_pads[1]),
+        width_after_close_m: Some(obs.width_after_close_m),
+        pad_forces_n: Some(obs.pad_forces_n),
+        others_lifted: others_lifted.clone(),
+        held: obs.other_held_after_close.clone(),
+        phase: Some("hold".into()),
+        ..Default::default()
+    };
+    let held_at_end = obs.target_touches_pads[0] && obs.target_touches_pads[1];
+    if held_at_end && obs.final_height_m >= LIFT_SUCCESS_M && obs.lift_height_m >= LIFT_SUCCESS_M {
+        if others_lifted.is_empty() {
+            return Verdict::success(evidence);
+        }
+        return Verdict::failure(FailureKind::WrongObject, evidence);
+    }
+    if !obs.target_held_after_close {
+        if obs.other_held_after_close.is_some() || !others_lifted.is_empty() {
+            return Verdict::failure(FailureKind::WrongObject, evidence);
+        }
+        return Verdict::failure(FailureKind::Empty, evidence);
+    }
+    Verdict::failure(FailureKind::Slipped, evidence)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn held() -> HoldObservation {
+        HoldObservation {
+            lift_height_m: 0.15,
+            final_height_m: 0.15,
+            target_touches_pads: [true, true],
+            target_held_after_close: true,
+            other_held_after_close: None,
+            others_rise_m: vec![("orange".into(), 0.0)],
+            width_after_close_m: 0.06,
+            pad_forces_n: [60.0, 60.0],
+        }
+    }
+
+    #[test]
+    fn held_and_lifted_is_success() {
+        assert!(judge_hold(&held()).success);
+    }
+
+    #[test]
+    fn dropped_during_hold_is_slipped() {
+        let mut o = held();
+        o.final_height_m = 0.0;
+        o.target_touches_pads = [false, false];
+        assert_eq!(judge_hold(&o).failure, Some(FailureKind::Slipped));
+    }
+
+    #[test]
+    fn nothing_between_the_pads_is_empty() {
+        let mut o = held();
+        o.target_held_after_close = false;
+        o.target_touches_pads = [false, false];
+        o.final_height_m = 0.0;
+        o.lift_height_m = 0.0;
+        assert_eq!(judge_hold(&o).failure, Some(FailureKind::Empty));
+    }
+
+    #[test]
+    fn lifting_a_neighbour_too_is_wrong_object() {
+        let mut o = held();
+        o.others_rise_m = vec![("orange".into(), 0.12)];
+        assert_eq!(judge_hold(&o).failure, Some(FailureKind::WrongObject));
+    }
+
+    #[test]
+    fn too_low_is_not_success() {
+        let mut o = held();
+        o.final_height_m = 0.09;
+        assert!(!judge_hold(&o).success);
+    }
+}
