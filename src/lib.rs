@@ -33,5 +33,6 @@ pub mod scene;
 pub mod sensor;
 
 pub mod judge;
+pub mod report;
 
 pub mod cli;

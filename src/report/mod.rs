@@ -1,0 +1,3 @@
+//! Reports: trial records, summaries, statistics.
+
+pub mod stats;
