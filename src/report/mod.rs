@@ -1,3 +1,9 @@
-//! Reports: trial records, summaries, statistics.
+//! Reports: trial records, `trials.jsonl`, summaries, statistics.
 
+pub mod jsonl;
+pub mod record;
 pub mod stats;
+pub mod summary;
+
+pub use record::{PhaseRecord, TrialRecord};
+pub use summary::{RunInfo, Summary, summarize};

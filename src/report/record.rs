@@ -1,0 +1,64 @@
+//! The record of one finished trial: one line of `trials.jsonl`.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use crate::judge::{Evidence, FailureKind};
+use crate::perception::grasp::Grasp;
+
+/// One execution phase and when it ran, in simulated seconds since the trial's scene was built.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhaseRecord {
+    /// `settle`, `observe`, `pregrasp`, `approach`, `close`, `lift`, `hold`.
+    pub name: String,
+    /// Start, simulated seconds.
+    pub start_s: f64,
+    /// End, simulated seconds.
+    pub end_s: f64,
+}
+
+/// Everything recorded of one trial.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrialRecord {
+    /// The trial's index in the scenario.
+    pub index: usize,
+    /// Its group.
+    pub group: String,
+    /// Its number within the group.
+    pub trial_in_group: usize,
+    /// The target.
+    pub target: String,
+    /// The distractors.
+    pub distractors: Vec<String>,
+    /// The instruction given to perception.
+    pub instruction: String,
+    /// The trial's seed.
+    pub seed: u64,
+    /// The grounding in use (`learned` or `oracle`).
+    pub grounding: String,
+    /// The grasp detector in use (`learned`, `analytic` or `oracle`).
+    pub grasps: String,
+    /// Whether the grasp succeeded.
+    pub success: bool,
+    /// The failure kind, when it failed.
+    pub failure: Option<FailureKind>,
+    /// The judge's numbers.
+    pub evidence: Evidence,
+    /// Grasp candidates the detector proposed on the target.
+    pub candidates: usize,
+    /// The grasp executed, if any.
+    pub chosen_grasp: Option<Grasp>,
+    /// The execution phases.
+    pub phases: Vec<PhaseRecord>,
+    /// Wall-clock milliseconds per stage (`settle`, `render`, `grounding`, `grasps`,
+    /// `selection`, `execution`, `total`); not part of determinism checks.
+    pub timings_ms: BTreeMap<String, f64>,
+}
+
+impl TrialRecord {
+    /// The record without its wall-clock timings, for determinism comparisons.
+    pub fn without_timings(&self) -> TrialRecord {
+        TrialRecord { timings_ms: BTreeMap::new(), ..self.clone() }
+    }
+}

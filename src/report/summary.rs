@@ -1,0 +1,192 @@
+//! The summary of a run (`summary.json`), computed from its trial records only, so that
+//! merged shards give the summary a single run would.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+
+use super::record::TrialRecord;
+use super::stats::wilson95;
+use crate::judge::FailureKind;
+
+/// One group's results.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GroupSummary {
+    /// The group's name.
+    pub name: String,
+    /// Its target object.
+    pub target: String,
+    /// Trials run.
+    pub trials: usize,
+    /// Successes.
+    pub successes: usize,
+    /// Success rate (0 for no trials).
+    pub success_rate: f64,
+    /// 95 % Wilson interval of the rate.
+    pub wilson95: [f64; 2],
+}
+
+/// The summary of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The seed in force.
+    pub seed: u64,
+    /// The grounding in use.
+    pub grounding: String,
+    /// The grasp detector in use.
+    pub grasps: String,
+    /// Trials run.
+    pub trials: usize,
+    /// Successes.
+    pub successes: usize,
+    /// Overall success rate.
+    pub success_rate: f64,
+    /// 95 % Wilson interval of the overall rate.
+    pub wilson95: [f64; 2],
+    /// Per group, in scenario order.
+    pub groups: Vec<GroupSummary>,
+    /// Failures by kind.
+    pub failures: BTreeMap<String, usize>,
+    /// Median wall-clock milliseconds per stage over the trials.
+    pub median_stage_ms: BTreeMap<String, f64>,
+    /// Wall-clock seconds of the run (of the slowest shard, after a merge).
+    pub wall_s: f64,
+    /// The harness version that produced it.
+    pub version: String,
+}
+
+/// Everything a summary needs besides the records.
+#[derive(Clone, Debug)]
+pub struct RunInfo {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The seed in force.
+    pub seed: u64,
+    /// The grounding in use.
+    pub grounding: String,
+    /// The grasp detector in use.
+    pub grasps: String,
+    /// (name, target) of each group, in scenario order.
+    pub groups: Vec<(String, String)>,
+    /// Wall-clock seconds.
+    pub wall_s: f64,
+}
+
+/// Summarises trial records (in any order).
+pub fn summarize(info: &RunInfo, records: &[TrialRecord]) -> Summary {
+    let successes = records.iter().filter(|r| r.success).count();
+    let groups = info
+        .groups
+        .iter()
+        .map(|(name, target)| {
+            let in_group: Vec<&TrialRecord> = records.iter().filter(|r| &r.group == name).collect();
+            let s = in_group.iter().filter(|r| r.success).count();
+            GroupSummary {
+                name: name.clone(),
+                target: target.clone(),
+                trials: in_group.len(),
+                successes: s,
+                success_rate: rate(s, in_group.len()),
+                wilson95: wilson95(s, in_group.len()),
+            }
+        })
+        .collect();
+    let mut failures = BTreeMap::new();
+    for kind in FailureKind::ALL {
+        let n = records.iter().filter(|r| r.failure == Some(kind)).count();
+        if n > 0 {
+            failures.insert(kind.name().to_string(), n);
+        }
+    }
+    let mut stages: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for r in records {
+        for (k, v) in &r.timings_ms {
+            stages.entry(k.clone()).or_default().push(*v);
+        }
+    }
+    let median_stage_ms = stages.into_iter().map(|(k, v)| (k, median(v))).collect();
+    Summary {
+        scenario: info.scenario.clone(),
+        seed: info.seed,
+        grounding: info.grounding.clone(),
+        grasps: info.grasps.clone(),
+        trials: records.len(),
+        successes,
+        success_rate: rate(successes, records.len()),
+        wilson95: wilson95(successes, records.len()),
+        groups,
+        failures,
+        median_stage_ms,
+        wall_s: info.wall_s,
+        version: env!("CARGO_PKG_VERSION").to_string(),
+    }
+}
+
+fn rate(s: usize, n: usize) -> f64 {
+    if n == 0 { 0.0 } else { s as f64 / n as f64 }
+}
+
+/// The median of a list (0 for an empty one).
+pub fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
+}
+
+/// The Table-4-style report as Markdown.
+pub fn table_markdown(summary: &Summary) -> String {
+    let mut s = String::new();
+    s.push_str(&format!(
+        "# {}: grounding `{}`, grasps `{}`, seed {}\n\n",
+        summary.scenario, summary.grounding, summary.grasps, summary.seed
+    ));
+    s.push_str("| group | object | trials | successes | rate | Wilson 95 % |\n|---|---|---:|---:|---:|---|\n");
+    for g in &summary.groups {
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {:.1} % | [{:.1}, {:.1}] % |\n",
+            g.name,
+            g.target,
+            g.trials,
+            g.successes,
+            100.0 * g.success_rate,
+            100.0 * g.wilson95[0],
+            100.0 * g.wilson95[1]
+        ));
+    }
+    s.push_str(&format!(
+        "| **all** | | **{}** | **{}** | **{:.1} %** | [{:.1}, {:.1}] % |\n\n",
+        summary.trials,
+        summary.successes,
+        100.0 * summary.success_rate,
+        100.0 * summary.wilson95[0],
+        100.0 * summary.wilson95[1]
+    ));
+    if summary.failures.is_empty() {
+        s.push_str("Failures: none.\n\n");
+    } else {
+        let f: Vec<String> = summary.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
+        s.push_str(&format!("Failures: {}.\n\n", f.join(", ")));
+    }
+    if !summary.median_stage_ms.is_empty() {
+        let t: Vec<String> = summary.median_stage_ms.iter().map(|(k, v)| format!("{k} {v:.1}")).collect();
+        s.push_str(&format!("Median wall time per stage (ms): {}.\n", t.join(", ")));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn medians() {
+        assert_eq!(median(vec![]), 0.0);
+        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
+}
