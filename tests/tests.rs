@@ -1,3 +1,6 @@
 //! Integration tests of graspbench, one binary with a module per topic.
+//!
+//! Topic modules live in folders (`tests/robot/mod.rs`): a file directly under `tests/` would
+//! also be built and run as a test binary of its own.
 
 mod robot;

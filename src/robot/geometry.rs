@@ -66,7 +66,7 @@ impl Geometry {
     /// As [`Geometry::to_trimesh`], with `segments` around the axis of round shapes (at least 3).
     pub fn to_trimesh_with_segments(&self, segments: u32) -> Result<TriMesh, InputError> {
         let segments = segments.max(3);
-        Ok(outward(match self {
+        Ok(match self {
             Geometry::Box { size_m } => TriMesh::cuboid(size_m.as_vec3()),
             Geometry::Cylinder { radius_m, length_m } => {
                 TriMesh::cylinder(*radius_m as f32, *length_m as f32, segments)
@@ -78,9 +78,9 @@ impl Geometry {
                 for part in crate::geometry::read_obj(path)? {
                     mesh.append(&part.mesh);
                 }
-                mesh.scaled(scale.as_vec3())
+                outward(mesh.scaled(scale.as_vec3()))
             }
-        }))
+        })
     }
 
     /// The enclosed volume in cubic metres; `None` for a mesh (read it to know).
@@ -98,11 +98,8 @@ impl Geometry {
     }
 }
 
-/// The mesh with its triangles wound outward (positive signed volume).
-///
-/// `TriMesh::lathe` of the crate skeleton (commit b63f44b) winds its surfaces inward; this
-/// keeps robot shapes right whether or not that is fixed. Meshes read from files are left as
-/// they are unless they are inside out as a whole.
+/// A mesh file's triangles wound outward: a mesh that is inside out as a whole (negative
+/// signed volume, as some exporters write mirrored parts) is flipped; others are left as they are.
 fn outward(mut mesh: TriMesh) -> TriMesh {
     if mesh.volume_m3() < 0.0 {
         for t in &mut mesh.triangles {

@@ -22,7 +22,7 @@ pub use kinematics::{Chain, Kinematics};
 pub use link::{Inertia, Inertial, Link, Shape, Visual};
 pub use model::RobotModel;
 pub use opw::{ArmJoints, OpwParameters, OutOfReach, WRIST_SINGULARITY, wrap_pi};
-pub use robot::{ARM_DOF, Robot, ToolFrames};
+pub use robot::{ARM_DOF, Pad, Robot, ToolFrames};
 pub use setup::{Mount, RobotSetup};
 pub use trajectory::{JointTrajectory, Profile};
 pub use urdf::{load_urdf, parse_urdf};

@@ -45,9 +45,22 @@ pub struct Robot {
     /// The arm's inverse kinematics, for `base_from_tool0`.
     pub ik: ArmIk,
     tool0_chain: Chain,
+    pads: Vec<Pad>,
+    gripper_links: Vec<bool>,
     tool0_from_flange: DPose3,
     tool0_from_tcp: DPose3,
     tool0_from_camera: DPose3,
+}
+
+/// A finger's fingertip pad: one collision shape of the finger's link.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Pad {
+    /// The finger joint's name.
+    pub finger_joint: String,
+    /// The finger link (an index into the model's links).
+    pub link: usize,
+    /// The pad (an index into that link's collisions).
+    pub collision: usize,
 }
 
 /// The named frames of the tool, for one arm configuration, in the arm's base frame.
@@ -104,7 +117,39 @@ impl Robot {
             }
         }
         let names: Vec<&str> = setup.arm_joints.iter().chain(setup.finger_joints.iter()).map(String::as_str).collect();
-        let kinematics = Kinematics::new(&model, &names).map_err(|e| err("finger_joints".into(), e.reason))?;
+        for (i, name) in names.iter().enumerate() {
+            if names[..i].contains(name) {
+                let field =
+                    if i < ARM_DOF { format!("arm_joints[{i}]") } else { format!("finger_joints[{}]", i - ARM_DOF) };
+                return Err(err(field, format!("joint '{name}' is listed twice")));
+            }
+        }
+        let kinematics = Kinematics::new(&model, &names)?;
+
+        if setup.finger_pads.len() != setup.finger_joints.len() {
+            return Err(err(
+                "finger_pads".into(),
+                format!(
+                    "expected one pad per finger joint ({}), got {}",
+                    setup.finger_joints.len(),
+                    setup.finger_pads.len()
+                ),
+            ));
+        }
+        let mut pads = Vec::with_capacity(setup.finger_pads.len());
+        for (i, (pad, joint)) in setup.finger_pads.iter().zip(&setup.finger_joints).enumerate() {
+            let child = &gripper.joint(joint).expect("checked above").child;
+            let link = model.link_index(child).expect("validated model");
+            let collision = model.links[link].collisions.iter().position(|c| c.name.as_deref() == Some(pad.as_str()));
+            let Some(collision) = collision else {
+                return Err(err(
+                    format!("finger_pads[{i}]"),
+                    format!("link '{child}' has no <collision name=\"{pad}\">"),
+                ));
+            };
+            pads.push(Pad { finger_joint: joint.clone(), link, collision });
+        }
+        let gripper_links = model.links.iter().map(|l| gripper.link_index(&l.name).is_some()).collect();
 
         let link = |field: &str, name: &str, in_arm: bool| -> Result<usize, InputError> {
             let found = if in_arm { arm.link_index(name).and(model.link_index(name)) } else { model.link_index(name) };
@@ -138,6 +183,8 @@ impl Robot {
             kinematics,
             ik,
             tool0_chain,
+            pads,
+            gripper_links,
             tool0_from_flange,
             tool0_from_tcp,
             tool0_from_camera,
@@ -174,6 +221,17 @@ impl Robot {
             }
         }
         Ok(())
+    }
+
+    /// The fingertip pads, one per finger joint, in joint-vector order.
+    pub fn pads(&self) -> &[Pad] {
+        &self.pads
+    }
+
+    /// Whether link `link` (an index into `self.model.links`) belongs to the gripper (and not
+    /// the arm): the gripper's links collide with objects as hands do, the arm's as obstacles.
+    pub fn is_gripper_link(&self, link: usize) -> bool {
+        self.gripper_links[link]
     }
 
     /// The length of a joint vector: arm joints plus finger joints.

@@ -15,6 +15,7 @@ use crate::error::{InputError, parse_toml, read_text};
 /// gripper_urdf = "ag95_gripper.urdf"
 /// arm_joints = ["a1", "a2", "a3", "a4", "a5", "a6"]
 /// finger_joints = ["finger_left_joint", "finger_right_joint"]
+/// finger_pads = ["left_pad", "right_pad"]
 /// [mount]
 /// link = "tool0"
 /// [opw]
@@ -39,6 +40,9 @@ pub struct RobotSetup {
     pub arm_joints: [String; 6],
     /// The gripper's finger joints: the joint vector's entries after the arm's.
     pub finger_joints: Vec<String>,
+    /// The fingertip pad of each finger: the name of a `<collision>` element of the finger
+    /// joint's child link, in `finger_joints` order (the contact surfaces a grasp is judged by).
+    pub finger_pads: Vec<String>,
     /// Where the gripper mounts.
     pub mount: Mount,
     /// The arm's OPW parameters; they solve for the frame named `tool0_frame`.

@@ -320,6 +320,20 @@ fn gripper_has_facts_stroke_force_length_and_camera() {
         // A full open or close (one finger's 0.0475 m) in about 0.7 s.
         assert!((l.range() / l.velocity - 0.7).abs() < 0.02, "{} s", l.range() / l.velocity);
     }
+    let pads: Vec<(&str, &str)> = robot
+        .pads()
+        .iter()
+        .map(|p| {
+            let link = &robot.model.links[p.link];
+            (link.name.as_str(), link.collisions[p.collision].name.as_deref().unwrap())
+        })
+        .collect();
+    assert_eq!(pads, [("finger_left", "left_pad"), ("finger_right", "right_pad")]);
+    let gripper_links: Vec<&str> = (0..robot.model.links.len())
+        .filter(|&i| robot.is_gripper_link(i))
+        .map(|i| robot.model.links[i].name.as_str())
+        .collect();
+    assert_eq!(gripper_links, ["gripper_base", "finger_left", "finger_right", "tcp", "camera_color_optical_frame"]);
     let tcp = robot.tool0_from_tcp();
     assert!((0.19..=0.2).contains(&tcp.translation.z), "tcp {:?}", tcp.translation);
     assert!(tcp.translation.truncate().length() < 1e-12, "tcp on the approach axis");
@@ -465,6 +479,9 @@ fn setup_errors_name_the_setup_field() {
         (setup_edit("tcp_frame = \"tcp\"", "tcp_frame = \"tcpx\""), "tcp_frame", "tcpx"),
         (setup_edit("\"a3\"", "\"a33\""), "arm_joints[2]", "a33"),
         (setup_edit("c3 = 0.620", "c3 = 0.650"), "opw", "do not reproduce"),
+        (setup_edit("\"a6\"]", "\"a1\"]"), "arm_joints[5]", "twice"),
+        (setup_edit("\"right_pad\"", "\"right_finger_root2\""), "finger_pads[1]", "right_finger_root2"),
+        (setup_edit("finger_pads = [\"left_pad\", \"right_pad\"]", ""), "", "finger_pads"),
         (setup_edit("c4 = 0.115", "c4 = 0.115\nc5 = 1.0"), "opw", "c5"),
         (
             setup_edit("sign_corrections = [-1, 1, 1, -1, 1, -1]", "sign_corrections = [-1, 1, 1, -1, 2, -1]"),
@@ -534,5 +551,40 @@ fn straight_line_approach_and_lift_follow_the_line_within_limits() {
         let end = robot.frames(motion.waypoints.last().unwrap()).base_from_tcp;
         assert!(pose_error(&end, &to).0 < 1e-9);
         start = *motion.waypoints.last().unwrap();
+    }
+}
+
+/// Top-down grasps (approach straight down) at every yaw, over the region in front of the base
+/// where scenarios place objects: 0.6 to 1.2 m ahead, up to 0.4 m to either side, 0.02 to 0.10 m
+/// above the base's level. Closer than about 0.55 m the a3 limit (-15 deg) stops the forearm
+/// folding far enough; at 0.3 m no yaw is reachable.
+#[test]
+fn top_down_grasps_in_front_of_the_base_are_reachable() {
+    let robot = robot();
+    let home: ArmJoints = [0.0, deg(-90.0), deg(90.0), 0.0, deg(90.0), 0.0];
+    let top_down = |x: f64, y: f64, z: f64, yaw: f64| {
+        DPose3::from_parts(DVec3::new(x, y, z), DQuat::from_rotation_z(yaw) * DQuat::from_rotation_y(PI))
+    };
+    let mut tried = 0;
+    for xi in 0..=6 {
+        for yi in 0..=8 {
+            for z in [0.02, 0.05, 0.10] {
+                for k in 0..8 {
+                    let (x, y, yaw) = (0.6 + 0.1 * xi as f64, -0.4 + 0.1 * yi as f64, PI * k as f64 / 8.0);
+                    let tcp = top_down(x, y, z, yaw);
+                    let q = robot
+                        .solve_tcp_nearest(&tcp, &home)
+                        .unwrap_or_else(|e| panic!("({x}, {y}, {z}) yaw {yaw}: {e}"));
+                    assert!(pose_error(&robot.frames(&q).base_from_tcp, &tcp).0 < 1e-9);
+                    tried += 1;
+                }
+            }
+        }
+    }
+    assert_eq!(tried, 7 * 9 * 3 * 8);
+    let err = robot.solve_tcp_nearest(&top_down(0.3, 0.0, 0.05, 0.0), &home).unwrap_err();
+    match &err {
+        IkError::OutsideLimits { joint, .. } => assert_eq!(joint, "a3", "{err}"),
+        other => panic!("expected OutsideLimits, got {other:?}"),
     }
 }
