@@ -28,11 +28,12 @@
   - masses: body 0.850 kg and two fingers of 0.075 kg (AG-95 total 1.0 kg [V]), plus about 0.072 kg
     for the D435i on the body (not in FACTS); the camera bracket's mass is
     neglected. Inertias are those of the boxes.
-  - camera: a D435i-sized box (90 x 25 x 25 mm, long side along y) on a bracket on the body's +x
-    face, its front face (the optical origin) at x = 0.051, z = 0.1225. From there the fingertips
-    (inner edge x = 0.017, ends at z = 0.200) lie 0.034 m off-axis at 0.0775 m ahead: just outside
-    the colour image (vertical half field of view 21 deg -> 0.030 m) and about 9 mm into the wider
-    depth image (29 deg -> 0.043 m).
+  - camera: a D435i-sized box (90 x 25 x 25 mm, long side along y) on a 20 mm bracket on the
+    body's +x face, its front face (the optical origin, at the middle of the front for simplicity)
+    at x = 0.066, z = 0.1225. From there the fingertips (inner edge x = 0.017, ends at z = 0.200)
+    lie 0.049 m off-axis at 0.0775 m ahead, a ratio of 0.632: below the bottom edge of the 640x480
+    colour image ((480 - 248.8) / 613.9 = 0.377) and of the wider depth-native image
+    ((480 - 246.3) / 382.6 = 0.611), intrinsics of FACTS section 3.
   - colours: body and camera dark grey 0.098 (as the arm's), fingertip pads light grey 0.6.
 -->
 <robot name="dh_ag95_gripper">
@@ -45,9 +46,9 @@
 
   <link name="gripper_base">
     <inertial>
-      <origin xyz="0.00398265 0 0.0722017" rpy="0 0 0"/>
+      <origin xyz="0.00515401 0 0.0722017" rpy="0 0 0"/>
       <mass value="0.922"/>
-      <inertia ixx="0.00212552" ixy="0" ixz="-0.000138795" iyy="0.00195865" iyz="0" izz="0.00115561"/>
+      <inertia ixx="0.00212552" ixy="0" ixz="-0.000179617" iyy="0.00207514" iyz="0" izz="0.0012721"/>
     </inertial>
     <visual name="body">
       <origin xyz="0 0 0.069" rpy="0 0 0"/>
@@ -55,12 +56,12 @@
       <material name="gripper_dark_grey"/>
     </visual>
     <visual name="camera_bracket">
-      <origin xyz="0.036 0 0.11" rpy="0 0 0"/>
-      <geometry><box size="0.005 0.04 0.04"/></geometry>
+      <origin xyz="0.0435 0 0.11" rpy="0 0 0"/>
+      <geometry><box size="0.02 0.04 0.04"/></geometry>
       <material name="gripper_dark_grey"/>
     </visual>
     <visual name="camera">
-      <origin xyz="0.051 0 0.11" rpy="0 0 0"/>
+      <origin xyz="0.066 0 0.11" rpy="0 0 0"/>
       <geometry><box size="0.025 0.09 0.025"/></geometry>
       <material name="gripper_dark_grey"/>
     </visual>
@@ -69,11 +70,11 @@
       <geometry><box size="0.067 0.093 0.138"/></geometry>
     </collision>
     <collision name="camera_bracket">
-      <origin xyz="0.036 0 0.11" rpy="0 0 0"/>
-      <geometry><box size="0.005 0.04 0.04"/></geometry>
+      <origin xyz="0.0435 0 0.11" rpy="0 0 0"/>
+      <geometry><box size="0.02 0.04 0.04"/></geometry>
     </collision>
     <collision name="camera">
-      <origin xyz="0.051 0 0.11" rpy="0 0 0"/>
+      <origin xyz="0.066 0 0.11" rpy="0 0 0"/>
       <geometry><box size="0.025 0.09 0.025"/></geometry>
     </collision>
   </link>
@@ -158,7 +159,7 @@
   </joint>
   <!-- rpy (0, 0, pi/2): optical x = gripper +y, optical y = gripper -x, optical z = gripper +z. -->
   <joint name="gripper_base-camera_color_optical_frame" type="fixed">
-    <origin xyz="0.051 0 0.1225" rpy="0 0 1.5707963267948966"/>
+    <origin xyz="0.066 0 0.1225" rpy="0 0 1.5707963267948966"/>
     <parent link="gripper_base"/>
     <child link="camera_color_optical_frame"/>
   </joint>

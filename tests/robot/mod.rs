@@ -307,6 +307,51 @@ fn pose_reachable_only_outside_limits_names_the_joint() {
     assert!(err.to_string().contains("outside joint limits"), "{err}");
 }
 
+/// With the base at the table's level (as scenarios place it), a top-down grasp 0.02 m above
+/// the table keeps every link above the table: only the fingertips come near it (their ends
+/// 0.01 m past the tcp), and no arm link comes lower than the gripper body.
+#[test]
+fn top_down_grasps_keep_the_arm_above_the_table() {
+    let robot = robot();
+    let home: ArmJoints = [0.0, deg(-90.0), deg(90.0), 0.0, deg(90.0), 0.0];
+    let meshes: Vec<Vec<(DPose3, graspbench::geometry::TriMesh)>> = robot
+        .model
+        .links
+        .iter()
+        .map(|l| l.collisions.iter().map(|c| (c.link_from_shape, c.geometry.to_trimesh().unwrap())).collect())
+        .collect();
+    let (mut lowest_arm, mut lowest_gripper) = (f64::INFINITY, f64::INFINITY);
+    for xi in 0..=6 {
+        for yi in 0..=8 {
+            for k in 0..8 {
+                let (x, y, yaw) = (0.6 + 0.1 * xi as f64, -0.4 + 0.1 * yi as f64, PI * k as f64 / 8.0);
+                let rot = DQuat::from_rotation_z(yaw) * DQuat::from_rotation_y(PI);
+                let tcp = DPose3::from_parts(DVec3::new(x, y, 0.02), rot);
+                let q = robot.solve_tcp_nearest(&tcp, &home).unwrap();
+                let poses = robot.link_poses(&robot.joint_vector(&q, &[0.0475, 0.0475]));
+                for (li, shapes) in meshes.iter().enumerate() {
+                    for (link_from_shape, mesh) in shapes {
+                        let base_from_shape = poses[li] * *link_from_shape;
+                        let z = mesh
+                            .positions
+                            .iter()
+                            .map(|p| (base_from_shape * p.as_dvec3()).z)
+                            .fold(f64::INFINITY, f64::min);
+                        if robot.is_gripper_link(li) {
+                            lowest_gripper = lowest_gripper.min(z);
+                        } else if robot.model.links[li].name != "base_link" {
+                            lowest_arm = lowest_arm.min(z);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    println!("lowest gripper point {lowest_gripper:.4} m, lowest arm point {lowest_arm:.4} m");
+    assert!((lowest_gripper - 0.01).abs() < 1e-6, "fingertip ends 0.01 m above the table: {lowest_gripper}");
+    assert!(lowest_arm > 0.2, "arm links stay above the gripper: {lowest_arm}");
+}
+
 // ---------------------------------------------------------------------------------------------
 // The gripper against FACTS section 2
 
@@ -365,40 +410,38 @@ fn gripper_has_facts_stroke_force_length_and_camera() {
 }
 
 /// The camera sees past the fingers: every corner of both fingers, open or closed, projects
-/// outside the 640x480 colour image of FACTS section 3 (fx 613.8, fy 613.9, cx 317.1, cy 248.8)
-/// or onto its bottom edge.
+/// below the bottom edge of the 640x480 colour image of FACTS section 3 (fx 613.8, fy 613.9,
+/// cx 317.1, cy 248.8) and of the wider depth-native image (fx = fy = 382.6, cx 319.0,
+/// cy 246.3). A box projects inside its corners' hull, so corners suffice.
 #[test]
-fn fingers_stay_at_the_edge_of_the_camera_image() {
+fn fingers_stay_out_of_the_camera_images() {
     let robot = robot();
     let tool0 = robot.frames(&[0.0; 6]).base_from_tool0;
-    let base_from_camera = tool0 * robot.tool0_from_camera();
-    let mut lowest_row_inside = f64::INFINITY;
+    let camera_from_base = (tool0 * robot.tool0_from_camera()).inverse();
+    let (mut colour_row, mut depth_row) = (f64::INFINITY, f64::INFINITY);
     for opening in [0.0, 0.02, 0.0475] {
         let q = robot.joint_vector(&[0.0; 6], &[opening, opening]);
         for finger in ["finger_left", "finger_right"] {
             let base_from_finger = robot.base_from_link(finger, &q).unwrap();
             for c in &robot.model.link(finger).unwrap().collisions {
-                let graspbench::robot::Geometry::Box { size_m } = c.geometry else { continue };
+                let graspbench::robot::Geometry::Box { size_m } = c.geometry else { panic!("finger boxes") };
                 for corner in 0..8 {
                     let s = DVec3::new(
                         if corner & 1 == 0 { -0.5 } else { 0.5 },
                         if corner & 2 == 0 { -0.5 } else { 0.5 },
                         if corner & 4 == 0 { -0.5 } else { 0.5 },
                     );
-                    let p = base_from_finger * c.link_from_shape * (s * size_m);
-                    let pc = base_from_camera.inverse() * p;
-                    assert!(pc.z > 0.0, "fingers are ahead of the camera");
-                    let (u, v) = (613.8 * pc.x / pc.z + 317.1, 613.9 * pc.y / pc.z + 248.8);
-                    if (0.0..640.0).contains(&u) && (0.0..480.0).contains(&v) {
-                        lowest_row_inside = lowest_row_inside.min(v);
-                    }
-                    // Below the image centre: the fingers lie towards the image's bottom edge.
-                    assert!(v > 248.8, "corner at row {v}");
+                    let p = camera_from_base * (base_from_finger * c.link_from_shape * (s * size_m));
+                    assert!(p.z > 0.0, "fingers are ahead of the camera");
+                    colour_row = colour_row.min(613.9 * p.y / p.z + 248.8);
+                    depth_row = depth_row.min(382.6 * p.y / p.z + 246.3);
                 }
             }
         }
     }
-    assert!(lowest_row_inside > 470.0, "a finger reaches row {lowest_row_inside}");
+    println!("fingers start at row {colour_row:.1} of the colour image, {depth_row:.1} of the depth image");
+    assert!(colour_row >= 480.0, "colour image row {colour_row}");
+    assert!(depth_row >= 480.0, "depth image row {depth_row}");
 }
 
 // ---------------------------------------------------------------------------------------------
