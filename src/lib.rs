@@ -32,6 +32,7 @@ pub mod scenario;
 pub mod scene;
 pub mod sensor;
 
+pub mod execution;
 pub mod judge;
 pub mod report;
 

@@ -3,4 +3,5 @@
 //! Topic modules live in folders (`tests/robot/mod.rs`): a file directly under `tests/` would
 //! also be built and run as a test binary of its own.
 
+mod execution;
 mod robot;

@@ -46,6 +46,12 @@ pub struct Scenario {
     /// Physics engine settings (default: see [`Physics`]).
     #[serde(default)]
     pub physics: Physics,
+    /// The gripper's force and surfaces (default: see [`Gripper`]).
+    #[serde(default)]
+    pub gripper: Gripper,
+    /// The grasp motion: pregrasp, approach, lift, hold (default: see [`Motion`]).
+    #[serde(default)]
+    pub motion: Motion,
 }
 
 fn default_catalog() -> PathBuf {
@@ -105,8 +111,9 @@ pub struct Robot {
     /// The robot setup file (default: `../assets/robots/kr5_ag95.toml`).
     #[serde(default = "default_robot_setup")]
     pub setup: PathBuf,
-    /// Position of the arm's base frame in the world, metres (default: `[-0.75, 0, 0]`: bolted
-    /// to the table's level, 0.15 m behind its -x edge, facing +x).
+    /// Position of the arm's base frame in the world, metres (default: `[-0.9, 0, 0]`: on a
+    /// pedestal at the table's level, its base clear of the table's -x edge, facing +x; the
+    /// placement region then lies 0.65-1.15 m ahead, where top-down grasps are reachable).
     #[serde(default = "default_base_position")]
     pub base_position_m: [f32; 3],
     /// Rotation of the base about the world's z, degrees (default: 0, arm facing +x).
@@ -122,7 +129,7 @@ fn default_robot_setup() -> PathBuf {
 }
 
 fn default_base_position() -> [f32; 3] {
-    [-0.75, 0.0, 0.0]
+    [-0.9, 0.0, 0.0]
 }
 
 fn default_velocity_scale() -> f32 {
@@ -372,6 +379,120 @@ impl Default for Physics {
     }
 }
 
+/// The gripper: its force-limited fingers and its surfaces.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gripper {
+    /// The force each finger closes with, newtons, within the AG-95's 45-160 N (default: 60).
+    #[serde(default = "default_grip_force")]
+    pub grip_force_n: f32,
+    /// Friction coefficient of the finger pads, 0.8-1.0 per the rules (default: 0.9).
+    #[serde(default = "default_pad_friction")]
+    pub pad_friction: f32,
+    /// Friction coefficient of the arm's and the gripper body's surfaces (default: 0.5).
+    #[serde(default = "default_body_friction")]
+    pub body_friction: f32,
+    /// Closing speed of each finger, m/s (default: 0.068, the URDF's: 95 mm in 0.7 s).
+    #[serde(default = "default_close_speed")]
+    pub close_speed_m_s: f32,
+    /// Longest time the fingers may take to close, seconds (default: 1.0).
+    #[serde(default = "default_close_timeout")]
+    pub close_timeout_s: f32,
+}
+
+fn default_grip_force() -> f32 {
+    60.0
+}
+
+fn default_pad_friction() -> f32 {
+    0.9
+}
+
+fn default_body_friction() -> f32 {
+    0.5
+}
+
+fn default_close_speed() -> f32 {
+    0.068
+}
+
+fn default_close_timeout() -> f32 {
+    1.0
+}
+
+impl Default for Gripper {
+    fn default() -> Self {
+        Self {
+            grip_force_n: default_grip_force(),
+            pad_friction: default_pad_friction(),
+            body_friction: default_body_friction(),
+            close_speed_m_s: default_close_speed(),
+            close_timeout_s: default_close_timeout(),
+        }
+    }
+}
+
+/// The grasp motion, in explicit phases.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Motion {
+    /// Distance of the pregrasp pose back along the approach, metres (default: 0.10).
+    #[serde(default = "default_pregrasp")]
+    pub pregrasp_m: f32,
+    /// Speed of the straight-line approach, m/s, at most 0.1 (default: 0.05).
+    #[serde(default = "default_approach_speed")]
+    pub approach_speed_m_s: f32,
+    /// Height of the straight lift, metres (default: 0.15).
+    #[serde(default = "default_lift")]
+    pub lift_m: f32,
+    /// Speed of the lift, m/s (default: 0.1).
+    #[serde(default = "default_lift_speed")]
+    pub lift_speed_m_s: f32,
+    /// Duration of the hold after the lift, seconds (default: 2.0).
+    #[serde(default = "default_hold")]
+    pub hold_s: f32,
+    /// Largest tilt of a grasp's approach from straight down, degrees (default: 60).
+    #[serde(default = "default_max_tilt")]
+    pub max_approach_tilt_deg: f32,
+}
+
+fn default_pregrasp() -> f32 {
+    0.10
+}
+
+fn default_approach_speed() -> f32 {
+    0.05
+}
+
+fn default_lift() -> f32 {
+    0.15
+}
+
+fn default_lift_speed() -> f32 {
+    0.1
+}
+
+fn default_hold() -> f32 {
+    2.0
+}
+
+fn default_max_tilt() -> f32 {
+    60.0
+}
+
+impl Default for Motion {
+    fn default() -> Self {
+        Self {
+            pregrasp_m: default_pregrasp(),
+            approach_speed_m_s: default_approach_speed(),
+            lift_m: default_lift(),
+            lift_speed_m_s: default_lift_speed(),
+            hold_s: default_hold(),
+            max_approach_tilt_deg: default_max_tilt(),
+        }
+    }
+}
+
 /// A scenario read from a file, with the file's folder for resolving relative paths.
 #[derive(Clone, Debug)]
 pub struct LoadedScenario {
@@ -519,6 +640,44 @@ impl LoadedScenario {
         }
         if !(ph.gravity_m_s2 > 0.0) {
             return err("physics.gravity_m_s2", "expected a positive gravity".into());
+        }
+        let g = &s.gripper;
+        if !(45.0..=160.0).contains(&g.grip_force_n) {
+            return err(
+                "gripper.grip_force_n",
+                format!("expected 45..=160 N (the AG-95's range, rule 2), got {}", g.grip_force_n),
+            );
+        }
+        if !(0.8..=1.0).contains(&g.pad_friction) {
+            return err(
+                "gripper.pad_friction",
+                format!("expected 0.8..=1.0 (rule 2 of the simulation), got {}", g.pad_friction),
+            );
+        }
+        if !(0.0..=1.0).contains(&g.body_friction) {
+            return err(
+                "gripper.body_friction",
+                format!("expected 0..=1.0 (rule 2 of the simulation), got {}", g.body_friction),
+            );
+        }
+        if !(g.close_speed_m_s > 0.0 && g.close_timeout_s > 0.0) {
+            return err("gripper.close_speed_m_s", "expected a positive closing speed and timeout".into());
+        }
+        let m = &s.motion;
+        if !(m.approach_speed_m_s > 0.0 && m.approach_speed_m_s <= 0.1) {
+            return err(
+                "motion.approach_speed_m_s",
+                format!("expected 0 < v <= 0.1 m/s, got {}", m.approach_speed_m_s),
+            );
+        }
+        if !(m.pregrasp_m > 0.0 && m.lift_m > 0.0 && m.lift_speed_m_s > 0.0 && m.hold_s >= 0.0) {
+            return err("motion", "expected positive pregrasp_m, lift_m, lift_speed_m_s and hold_s >= 0".into());
+        }
+        if !(0.0..=90.0).contains(&m.max_approach_tilt_deg) {
+            return err(
+                "motion.max_approach_tilt_deg",
+                format!("expected 0..=90 degrees, got {}", m.max_approach_tilt_deg),
+            );
         }
         Ok(())
     }

@@ -34,11 +34,46 @@ pub enum LinkGroup {
     Gripper,
 }
 
+/// How a robot link moves.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LinkMotion {
+    /// Driven along the planned joint trajectory, as a stiff position-controlled industrial
+    /// arm is: a kinematic body.
+    Kinematic,
+    /// A finger: a dynamic body on a force-limited prismatic joint to its palm.
+    Finger(FingerJoint),
+}
+
+/// A finger's prismatic joint to the palm (the gripper body).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FingerJoint {
+    /// The URDF joint name.
+    pub joint_name: String,
+    /// The palm's link name (a kinematic link of the same robot).
+    pub palm_link: String,
+    /// The joint anchor in the palm's frame, where the finger's anchor is at joint value 0.
+    pub anchor_in_palm: Vec3,
+    /// The joint anchor in the finger's frame.
+    pub anchor_in_finger: Vec3,
+    /// The axis of motion in the palm's frame (positive opens).
+    pub axis_in_palm: Vec3,
+    /// The axis of motion in the finger's frame.
+    pub axis_in_finger: Vec3,
+    /// Joint limits, metres.
+    pub limits_m: [f32; 2],
+    /// The motor's force limit, newtons.
+    pub max_force_n: f32,
+    /// The finger's mass, kilograms.
+    pub mass_kg: f32,
+}
+
 /// A robot link to put in the world.
 #[derive(Clone)]
 pub struct LinkSpec {
     /// The URDF link name.
     pub name: String,
+    /// The link's index in the robot model.
+    pub model_index: usize,
     /// Its pose in the world.
     pub world_from_link: Pose3,
     /// Convex collision shapes in the link's frame.
@@ -49,7 +84,12 @@ pub struct LinkSpec {
     pub group: LinkGroup,
     /// Friction coefficient of its surfaces.
     pub friction: f32,
+    /// How it moves.
+    pub motion: LinkMotion,
 }
+
+/// Stiffness (N/m) and damping (N s/m) of the position servo holding an idle finger.
+pub const FINGER_HOLD_GAINS: (f32, f32) = (2.0e4, 4.0e2);
 
 /// Integration parameters from the scenario's physics settings.
 pub fn integration_parameters(physics: &Physics) -> IntegrationParameters {
@@ -62,6 +102,10 @@ pub fn integration_parameters(physics: &Physics) -> IntegrationParameters {
     // Rapier holds contacts against fixed bodies twice as stiff as between moving ones.
     p.static_contact_softness.natural_frequency = 2.0 * physics.contact_natural_frequency_hz;
     p.normalized_allowed_linear_error = physics.allowed_penetration_m;
+    // Rapier 0.36 reuses a pair's contacts while the bodies barely move ("contact recycling");
+    // measured here, a 32-sided convex can resting on the table then never comes to rest
+    // (speeds up to 0.17 m/s, 13 mm drift in 2 s), and with it off it sleeps within 1 s.
+    p.contact_recycling = false;
     p
 }
 
@@ -72,7 +116,7 @@ pub fn build_scene(
     table: &Table,
     objects: &[(Arc<ObjectAsset>, ObjectPlacement)],
     drop_height_m: f32,
-    links: Vec<LinkSpec>,
+    links: &[LinkSpec],
 ) -> Scene {
     let mut world = PhysicsWorld::new();
     world.gravity = Vec3::new(0.0, 0.0, -physics.gravity_m_s2);
@@ -120,39 +164,68 @@ pub fn build_scene(
         });
     }
 
-    let mut scene_links = Vec::with_capacity(links.len());
-    for (k, link) in links.into_iter().enumerate() {
-        let body = world.bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(link.world_from_link));
+    let mut scene_links: Vec<SceneLink> = Vec::with_capacity(links.len());
+    for (k, link) in links.iter().enumerate() {
+        let builder = match &link.motion {
+            LinkMotion::Kinematic => RigidBodyBuilder::kinematic_position_based(),
+            // Fingers never sleep: a sleeping body ignores new motor targets.
+            LinkMotion::Finger(_) => RigidBodyBuilder::dynamic().can_sleep(false),
+        };
+        let body = world.bodies.insert(builder.pose(link.world_from_link));
         let member = match link.group {
             LinkGroup::Arm => GROUP_ARM,
             LinkGroup::Gripper => GROUP_GRIPPER,
         };
         let groups = InteractionGroups::new(member, GROUP_TABLE | GROUP_OBJECT, Default::default());
+        let shape_mass = match &link.motion {
+            LinkMotion::Finger(f) => Some(f.mass_kg / link.shapes.len().max(1) as f32),
+            LinkMotion::Kinematic => None,
+        };
         let colliders = link
             .shapes
             .iter()
             .map(|(link_from_shape, shape)| {
-                world.colliders.insert_with_parent(
-                    ColliderBuilder::new(shape.clone())
-                        .position(*link_from_shape)
-                        .friction(link.friction)
-                        .friction_combine_rule(FRICTION_COMBINE)
-                        .collision_groups(groups)
-                        .active_collision_types(
-                            ActiveCollisionTypes::default() | ActiveCollisionTypes::KINEMATIC_FIXED,
-                        ),
-                    body,
-                    &mut world.bodies,
-                )
+                let mut c = ColliderBuilder::new(shape.clone())
+                    .position(*link_from_shape)
+                    .friction(link.friction)
+                    .friction_combine_rule(FRICTION_COMBINE)
+                    .collision_groups(groups)
+                    .active_collision_types(ActiveCollisionTypes::default() | ActiveCollisionTypes::KINEMATIC_FIXED);
+                if let Some(m) = shape_mass {
+                    c = c.mass(m);
+                }
+                world.colliders.insert_with_parent(c, body, &mut world.bodies)
             })
             .collect();
         scene_links.push(SceneLink {
-            name: link.name,
+            name: link.name.clone(),
+            model_index: link.model_index,
             body,
             colliders,
-            visuals: link.visuals,
+            visuals: link.visuals.clone(),
             instance_id: ID_ROBOT_FIRST + k as u16,
+            joint: None,
         });
+    }
+    for (k, link) in links.iter().enumerate() {
+        let LinkMotion::Finger(f) = &link.motion else { continue };
+        let palm = scene_links.iter().find(|l| l.name == f.palm_link).expect("the palm is a link of the robot").body;
+        let q = f.axis_in_palm.dot(
+            world.bodies[palm]
+                .position()
+                .inverse_transform_point(link.world_from_link.transform_point(f.anchor_in_finger))
+                - f.anchor_in_palm,
+        );
+        let joint = PrismaticJointBuilder::new(f.axis_in_palm)
+            .local_axis1(f.axis_in_palm)
+            .local_axis2(f.axis_in_finger)
+            .local_anchor1(f.anchor_in_palm)
+            .local_anchor2(f.anchor_in_finger)
+            .limits(f.limits_m)
+            .motor_model(MotorModel::ForceBased)
+            .motor_position(q, FINGER_HOLD_GAINS.0, FINGER_HOLD_GAINS.1)
+            .motor_max_force(f.max_force_n);
+        scene_links[k].joint = Some(world.impulse_joints.insert(palm, scene_links[k].body, joint, true));
     }
 
     Scene { world, table: scene_table, objects: scene_objects, links: scene_links, time_s: 0.0, steps: 0 }

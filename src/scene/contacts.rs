@@ -3,7 +3,7 @@
 //! Penetration is read from the narrow phase's contact manifolds (negative distances), so it
 //! measures what the solver left, not a separate geometric test.
 
-use rapier3d::prelude::ColliderHandle;
+use rapier3d::prelude::{ColliderHandle, ContactPair};
 
 use super::scene::Scene;
 
@@ -18,9 +18,18 @@ pub fn max_penetration_m(scene: &Scene, collider: ColliderHandle) -> f32 {
         .fold(0.0, f32::max)
 }
 
-/// Whether two colliders have an active contact.
+/// Surfaces closer than this count as touching, metres. Rapier also reports speculative
+/// contacts up to its prediction distance (2 cm here) apart; those are not touches.
+pub const TOUCH_DISTANCE_M: f32 = 0.001;
+
+/// Whether a contact pair has a point closer than [`TOUCH_DISTANCE_M`].
+pub fn pair_touches(pair: &ContactPair) -> bool {
+    pair.manifolds().iter().any(|m| m.points.iter().any(|c| c.dist <= TOUCH_DISTANCE_M))
+}
+
+/// Whether two colliders touch.
 pub fn touching(scene: &Scene, a: ColliderHandle, b: ColliderHandle) -> bool {
-    scene.world.narrow_phase.contact_pair(a, b).is_some_and(|p| p.has_any_active_contact())
+    scene.world.narrow_phase.contact_pair(a, b).is_some_and(pair_touches)
 }
 
 /// The colliders an object has active contacts with.
@@ -29,7 +38,7 @@ pub fn touching_colliders(scene: &Scene, collider: ColliderHandle) -> Vec<Collid
         .world
         .narrow_phase
         .contact_pairs_with(collider)
-        .filter(|p| p.has_any_active_contact())
+        .filter(|p| pair_touches(p))
         .map(|p| if p.collider1 == collider { p.collider2 } else { p.collider1 })
         .collect()
 }

@@ -3,11 +3,13 @@
 pub mod build;
 pub mod contacts;
 pub mod object;
+pub mod robot_links;
 #[allow(clippy::module_inception)]
 pub mod scene;
 pub mod settle;
 
-pub use build::{LinkGroup, LinkSpec, build_scene};
+pub use build::{FingerJoint, LinkGroup, LinkMotion, LinkSpec, build_scene};
 pub use object::{ObjectAsset, SceneObject};
+pub use robot_links::{LinkSurfaces, robot_link_specs};
 pub use scene::Scene;
 pub use settle::{SettleReport, settle};

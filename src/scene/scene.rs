@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use rapier3d::prelude::{ColliderHandle, PhysicsWorld, RigidBodyHandle};
+use rapier3d::prelude::{ColliderHandle, ImpulseJointHandle, PhysicsWorld, RigidBodyHandle};
 
 use super::object::SceneObject;
 use crate::geometry::{Material, TriMesh};
@@ -25,6 +25,8 @@ pub const ID_OBJECT_FIRST: u16 = 32;
 pub struct SceneLink {
     /// The URDF link name.
     pub name: String,
+    /// The link's index in the robot model.
+    pub model_index: usize,
     /// Its rigid body.
     pub body: RigidBodyHandle,
     /// Its colliders.
@@ -33,6 +35,8 @@ pub struct SceneLink {
     pub visuals: Vec<(Arc<TriMesh>, Pose3, Material)>,
     /// Its instance id in segmentation images.
     pub instance_id: u16,
+    /// A finger's prismatic joint to the palm.
+    pub joint: Option<ImpulseJointHandle>,
 }
 
 /// The table in the world.

@@ -184,7 +184,7 @@ mod tests {
             (asset("can", TriMesh::cylinder(0.033, 0.122, 24), 0.37), at("can", 0.1, 0.1, 0.5)),
             (asset("box", TriMesh::cuboid(Vec3::new(0.115, 0.06, 0.038)), 0.09), at("box", 0.1, -0.1, 0.5)),
         ];
-        let mut scene = build_scene(&Physics::default(), &Table::default(), &objects, 0.005, Vec::new());
+        let mut scene = build_scene(&Physics::default(), &Table::default(), &objects, 0.005, &[]);
         let report = settle(&mut scene, 3.0, &Placement::default());
         assert!(report.ok(), "{}", report.problems());
         for o in &report.objects {
@@ -198,7 +198,7 @@ mod tests {
     #[test]
     fn an_object_dropped_beside_the_table_is_reported() {
         let objects = vec![(asset("box", TriMesh::cuboid(Vec3::splat(0.05)), 0.1), at("box", 0.7, 0.0, 0.0))];
-        let mut scene = build_scene(&Physics::default(), &Table::default(), &objects, 0.005, Vec::new());
+        let mut scene = build_scene(&Physics::default(), &Table::default(), &objects, 0.005, &[]);
         let report = settle(&mut scene, 0.5, &Placement::default());
         assert!(!report.ok());
         assert!(report.objects[0].problems.iter().any(|p| p == "off_table"), "{}", report.problems());

@@ -1,0 +1,339 @@
+//! Executing a grasp in explicit phases, then judging it from the physics state:
+//! pregrasp (joint move, 0.10 m back along the approach), approach (straight line at most
+//! 0.1 m/s, stopping on contact), close (force-limited), lift (straight up), hold.
+
+use super::contacts::{Owner, link_object_force_n, link_touches_object, owner_name, robot_contacts};
+use super::driver::ArmDriver;
+use super::gripper::Gripper;
+use crate::judge::{Evidence, FailureKind, HoldObservation, Verdict, judge_hold};
+use crate::math::{DPose3, DVec3, to_f64};
+use crate::perception::grasp::Grasp;
+use crate::report::PhaseRecord;
+use crate::robot::{ArmJoints, CartesianMotion, CartesianOptions, CartesianPath, JointTrajectory, Profile, Robot};
+use crate::scenario::spec::{Gripper as GripperSpec, Motion};
+use crate::scene::Scene;
+
+/// Clearance added to a grasp's width, per finger, when opening before the approach, metres.
+pub const OPEN_CLEARANCE_M: f32 = 0.015;
+/// Finger speed below which the closing fingers count as stopped, m/s.
+const STALL_SPEED_M_S: f32 = 0.002;
+/// How long the fingers must be stopped before closing ends, seconds.
+const STALL_HOLD_S: f32 = 0.1;
+
+/// A grasp with the arm motions that reach it, planned before anything moves.
+#[derive(Clone, Debug)]
+pub struct PlannedGrasp {
+    /// The grasp.
+    pub grasp: Grasp,
+    /// The arm at the pregrasp pose.
+    pub q_pregrasp: ArmJoints,
+    /// The straight-line approach from the pregrasp pose to the grasp.
+    pub approach: CartesianMotion,
+    /// Opening of each finger before the approach, metres.
+    pub open_per_finger_m: f32,
+}
+
+/// Why a grasp cannot be planned.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unreachable {
+    /// Which motion failed: `pregrasp`, `approach` or `lift`.
+    pub motion: &'static str,
+    /// The kinematics' reason.
+    pub reason: String,
+}
+
+/// Plans the motions of a grasp from the arm's current configuration: IK of the pregrasp
+/// pose, the straight approach, and (checked, executed later from where the approach ends) the
+/// straight lift.
+pub fn plan_grasp(
+    driver: &ArmDriver,
+    grasp: &Grasp,
+    motion: &Motion,
+    velocity_scale: f64,
+) -> Result<PlannedGrasp, Unreachable> {
+    let robot = driver.robot();
+    let base_from_world = to_f64(driver.world_from_base()).inverse();
+    let base_from_grasp = base_from_world * to_f64(grasp.world_from_tcp());
+    let back = to_f64(crate::math::Pose3::from_translation(-grasp.approach * motion.pregrasp_m));
+    let base_from_pregrasp = base_from_world * back * to_f64(grasp.world_from_tcp());
+    let q_pregrasp = robot
+        .solve_tcp_nearest(&base_from_pregrasp, &driver.q())
+        .map_err(|e| Unreachable { motion: "pregrasp", reason: e.to_string() })?;
+    let options = cartesian_options(motion.approach_speed_m_s as f64, velocity_scale);
+    let approach = CartesianMotion::plan(
+        &robot.ik,
+        &CartesianPath::new(base_from_pregrasp, base_from_grasp),
+        &robot.tool0_from_tcp(),
+        &q_pregrasp,
+        &options,
+    )
+    .map_err(|e| Unreachable { motion: "approach", reason: e.to_string() })?;
+    let q_grasp = *approach.waypoints.last().expect("a motion has waypoints");
+    lift_motion(robot, &base_from_grasp, &q_grasp, motion, velocity_scale)
+        .map_err(|e| Unreachable { motion: "lift", reason: e })?;
+    let stroke = robot.gripper_stroke_m() as f32;
+    let open_per_finger_m = (0.5 * grasp.width_m + OPEN_CLEARANCE_M).min(0.5 * stroke);
+    Ok(PlannedGrasp { grasp: *grasp, q_pregrasp, approach, open_per_finger_m })
+}
+
+fn cartesian_options(speed_m_s: f64, velocity_scale: f64) -> CartesianOptions {
+    CartesianOptions { max_speed_m_s: speed_m_s, joint_speed_scale: velocity_scale, ..Default::default() }
+}
+
+fn lift_motion(
+    robot: &Robot,
+    base_from_tcp: &DPose3,
+    q: &ArmJoints,
+    motion: &Motion,
+    velocity_scale: f64,
+) -> Result<CartesianMotion, String> {
+    // The base stands upright on the table, so the world's up is the base's +z.
+    let up = DPose3::from_translation(DVec3::new(0.0, 0.0, motion.lift_m as f64));
+    CartesianMotion::plan(
+        &robot.ik,
+        &CartesianPath::new(*base_from_tcp, up * *base_from_tcp),
+        &robot.tool0_from_tcp(),
+        q,
+        &cartesian_options(motion.lift_speed_m_s as f64, velocity_scale),
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// The outcome of an execution.
+#[derive(Clone, Debug)]
+pub struct Execution {
+    /// The judge's verdict.
+    pub verdict: Verdict,
+    /// The phases that ran.
+    pub phases: Vec<PhaseRecord>,
+}
+
+/// Called after every physics step with the phase's name (for traces).
+pub type StepObserver<'a> = dyn FnMut(&Scene, &ArmDriver, &str) + 'a;
+
+struct Runner<'s, 'd, 'r, 'o> {
+    scene: &'s mut Scene,
+    driver: &'d mut ArmDriver<'r>,
+    gripper: Gripper,
+    target: usize,
+    observer: &'o mut StepObserver<'o>,
+    phases: Vec<PhaseRecord>,
+    /// The first non-target body the robot struck before closing, and where.
+    struck: Option<(String, String, String)>,
+}
+
+impl Runner<'_, '_, '_, '_> {
+    fn step(&mut self, q: ArmJoints, phase: &str) -> Result<(), String> {
+        self.driver.command(self.scene, q);
+        self.scene.step();
+        if !self.scene.is_finite() {
+            return Err(format!("the simulation went non-finite in phase {phase}"));
+        }
+        (self.observer)(self.scene, self.driver, phase);
+        Ok(())
+    }
+
+    fn begin(&mut self, name: &str) {
+        self.phases.push(PhaseRecord { name: name.into(), start_s: self.scene.time_s, end_s: self.scene.time_s });
+    }
+
+    fn end(&mut self) {
+        if let Some(p) = self.phases.last_mut() {
+            p.end_s = self.scene.time_s;
+        }
+    }
+
+    /// Records the first contact of the robot with anything but the target; returns whether
+    /// the gripper touches the target.
+    fn check_contacts(&mut self, phase: &str) -> bool {
+        let mut touches_target = false;
+        for c in robot_contacts(self.scene) {
+            match c.other {
+                Owner::Object(i) if i == self.target => touches_target = true,
+                other => {
+                    if self.struck.is_none() {
+                        let what = owner_name(self.scene, &other);
+                        let link = self.scene.links[c.link].name.clone();
+                        self.struck = Some((what, link, phase.to_string()));
+                    }
+                }
+            }
+        }
+        touches_target
+    }
+
+    fn collision_verdict(&self) -> Option<Verdict> {
+        let (what, link, phase) = self.struck.as_ref()?;
+        Some(Verdict::failure(
+            FailureKind::Collision,
+            Evidence {
+                first_struck: Some(what.clone()),
+                phase: Some(phase.clone()),
+                detail: Some(format!("{link} struck {what} during {phase}")),
+                ..Default::default()
+            },
+        ))
+    }
+}
+
+/// Executes a planned grasp on object `target` of `scene`, from the arm's current
+/// configuration, and judges it.
+pub fn execute(
+    scene: &mut Scene,
+    driver: &mut ArmDriver,
+    target: usize,
+    planned: &PlannedGrasp,
+    gripper_spec: &GripperSpec,
+    motion: &Motion,
+    velocity_scale: f64,
+    observer: &mut StepObserver,
+) -> Execution {
+    let Some(gripper) = Gripper::new(scene, gripper_spec.grip_force_n, gripper_spec.close_speed_m_s) else {
+        return Execution {
+            verdict: Verdict::failure(
+                FailureKind::Error,
+                Evidence { detail: Some("the robot has no two-finger gripper".into()), ..Default::default() },
+            ),
+            phases: Vec::new(),
+        };
+    };
+    let rest_z: Vec<f32> = (0..scene.objects.len()).map(|i| scene.object_pose(i).translation.z).collect();
+    let mut run = Runner { scene, driver, gripper, target, observer, phases: Vec::new(), struck: None };
+    match run_phases(&mut run, planned, gripper_spec, motion, velocity_scale, &rest_z) {
+        Ok(verdict) => Execution { verdict, phases: run.phases },
+        Err(detail) => Execution {
+            verdict: Verdict::failure(FailureKind::Error, Evidence { detail: Some(detail), ..Default::default() }),
+            phases: run.phases,
+        },
+    }
+}
+
+fn run_phases(
+    run: &mut Runner,
+    planned: &PlannedGrasp,
+    gripper_spec: &GripperSpec,
+    motion: &Motion,
+    velocity_scale: f64,
+    rest_z: &[f32],
+) -> Result<Verdict, String> {
+    let dt = run.scene.dt_s() as f64;
+    let robot = run.driver.robot();
+
+    // Pregrasp: open the fingers and move point to point.
+    run.begin("pregrasp");
+    run.gripper.hold(run.scene, planned.open_per_finger_m);
+    let start = run.driver.q();
+    let limits: Vec<f64> = robot.ik.limits.iter().map(|l| l.velocity).collect();
+    let transfer = JointTrajectory::new(&start, &planned.q_pregrasp, &limits, velocity_scale, Profile::default());
+    // Let the fingers finish opening (0.7 s for the full stroke) before the approach starts.
+    let open_s = 0.5f64;
+    let steps = ((transfer.duration_s().max(open_s)) / dt).ceil() as usize + 1;
+    let mut q = start;
+    for k in 1..=steps {
+        let p = transfer.position((k as f64 * dt).min(transfer.duration_s()));
+        q.copy_from_slice(&p);
+        run.step(q, "pregrasp")?;
+        run.check_contacts("pregrasp");
+        if let Some(v) = run.collision_verdict() {
+            run.end();
+            return Ok(v);
+        }
+    }
+    run.end();
+
+    // Approach along the straight line, stopping when the gripper touches the target.
+    run.begin("approach");
+    let approach = &planned.approach;
+    let steps = (approach.duration_s / dt).ceil() as usize;
+    for k in 1..=steps {
+        q = approach.arm_at(k as f64 * dt);
+        run.step(q, "approach")?;
+        let touches = run.check_contacts("approach");
+        if let Some(v) = run.collision_verdict() {
+            run.end();
+            return Ok(v);
+        }
+        if touches {
+            break;
+        }
+    }
+    run.end();
+
+    // Close with the limited force until the fingers stop.
+    run.begin("close");
+    run.gripper.close(run.scene);
+    let max_steps = (gripper_spec.close_timeout_s as f64 / dt).ceil() as usize;
+    let stall_steps = (STALL_HOLD_S as f64 / dt).ceil() as usize;
+    let min_steps = stall_steps;
+    let mut stalled = 0;
+    for k in 0..max_steps {
+        run.step(q, "close")?;
+        run.check_contacts("close");
+        if let Some(v) = run.collision_verdict() {
+            run.end();
+            return Ok(v);
+        }
+        stalled = if run.gripper.max_speed_m_s(run.scene).abs() < STALL_SPEED_M_S { stalled + 1 } else { 0 };
+        if k >= min_steps && stalled >= stall_steps {
+            break;
+        }
+    }
+    run.end();
+    let fingers = run.gripper.finger_links();
+    let target = run.target;
+    let held_after_close = fingers.iter().all(|&f| link_touches_object(run.scene, f, target));
+    let other_held = (0..run.scene.objects.len())
+        .filter(|&i| i != target)
+        .find(|&i| fingers.iter().all(|&f| link_touches_object(run.scene, f, i)))
+        .map(|i| run.scene.objects[i].asset.name.clone());
+    let width_after_close_m = run.gripper.width_m(run.scene);
+    let pad_forces_n =
+        [link_object_force_n(run.scene, fingers[0], target), link_object_force_n(run.scene, fingers[1], target)];
+
+    // Lift straight up from wherever the approach ended.
+    run.begin("lift");
+    let base_from_tcp = robot.frames(&q).base_from_tcp;
+    let lift = lift_motion(robot, &base_from_tcp, &q, motion, velocity_scale);
+    let lift = match lift {
+        Ok(l) => l,
+        Err(reason) => {
+            run.end();
+            return Ok(Verdict::failure(
+                FailureKind::Unreachable,
+                Evidence { phase: Some("lift".into()), detail: Some(reason), ..Default::default() },
+            ));
+        }
+    };
+    let steps = (lift.duration_s / dt).ceil() as usize;
+    for k in 1..=steps {
+        q = lift.arm_at(k as f64 * dt);
+        run.step(q, "lift")?;
+    }
+    run.end();
+    let lift_height_m = run.scene.object_pose(target).translation.z - rest_z[target];
+
+    // Hold.
+    run.begin("hold");
+    let steps = (motion.hold_s as f64 / dt).ceil() as usize;
+    for _ in 0..steps {
+        run.step(q, "hold")?;
+    }
+    run.end();
+    let final_height_m = run.scene.object_pose(target).translation.z - rest_z[target];
+    let target_touches_pads =
+        [link_touches_object(run.scene, fingers[0], target), link_touches_object(run.scene, fingers[1], target)];
+    let others_rise_m = (0..run.scene.objects.len())
+        .filter(|&i| i != target)
+        .map(|i| (run.scene.objects[i].asset.name.clone(), run.scene.object_pose(i).translation.z - rest_z[i]))
+        .collect();
+    Ok(judge_hold(&HoldObservation {
+        lift_height_m,
+        final_height_m,
+        target_touches_pads,
+        target_held_after_close: held_after_close,
+        other_held_after_close: other_held,
+        others_rise_m,
+        width_after_close_m,
+        pad_forces_n,
+    }))
+}

@@ -1,0 +1,12 @@
+//! Execution: driving the arm along planned motions, the force-limited gripper, and the
+//! phases of a grasp from pregrasp to hold.
+
+pub mod contacts;
+pub mod driver;
+pub mod execute;
+pub mod gripper;
+pub mod observe;
+
+pub use driver::ArmDriver;
+pub use execute::{Execution, PlannedGrasp, Unreachable, execute, plan_grasp};
+pub use gripper::Gripper;

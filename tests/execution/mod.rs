@@ -1,0 +1,137 @@
+//! Grasps executed in the real physics: lifts that succeed, and misses that fail for the
+//! reason the physics gives.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use graspbench::execution::observe::{camera_look_at, observation_configuration};
+use graspbench::execution::{ArmDriver, Execution, execute, plan_grasp};
+use graspbench::geometry::{Material, TriMesh};
+use graspbench::judge::FailureKind;
+use graspbench::math::{Pose3, Vec3};
+use graspbench::perception::grasp::Grasp;
+use graspbench::robot::Robot;
+use graspbench::scenario::ObjectPlacement;
+use graspbench::scenario::spec::{Gripper, Motion, Physics, Placement, Table};
+use graspbench::scene::{LinkSurfaces, ObjectAsset, Scene, build_scene, robot_link_specs, settle};
+
+fn robot() -> Robot {
+    Robot::load(Path::new("assets/robots/kr5_ag95.toml")).expect("robot setup loads")
+}
+
+fn base() -> Pose3 {
+    Pose3::from_translation(Vec3::new(-0.9, 0.0, 0.0))
+}
+
+fn asset(name: &str, mesh: TriMesh, mass_kg: f32, friction: f32) -> Arc<ObjectAsset> {
+    let z0 = mesh.aabb().min.z;
+    let mesh = mesh.transformed(&Pose3::from_translation(Vec3::new(0.0, 0.0, -z0)));
+    Arc::new(ObjectAsset {
+        name: name.into(),
+        collision_parts: vec![mesh.clone()],
+        visual: Arc::new(mesh),
+        material: Material::plain([0.8, 0.1, 0.1]),
+        mass_kg,
+        friction,
+        restitution: 0.0,
+    })
+}
+
+/// A full 12 oz can: 0.066 m across, 0.122 m high, 0.37 kg.
+fn can() -> Arc<ObjectAsset> {
+    asset("can", TriMesh::cylinder(0.033, 0.122, 32), 0.37, 0.5)
+}
+
+/// A settled scene with the robot at the observation pose above the table.
+fn scene_with(robot: &Robot, objects: Vec<(Arc<ObjectAsset>, [f32; 2])>, gripper: &Gripper) -> (Scene, [f64; 6]) {
+    let camera = camera_look_at(Vec3::new(0.0, 0.0, 0.6), Vec3::ZERO, -Vec3::X);
+    let q_obs = observation_configuration(robot, base(), camera).expect("observation pose reachable");
+    let q = robot.joint_vector(&q_obs, &[0.04, 0.04]);
+    let surfaces = LinkSurfaces {
+        pad_friction: gripper.pad_friction,
+        body_friction: gripper.body_friction,
+        grip_force_n: gripper.grip_force_n,
+    };
+    let links = robot_link_specs(robot, base(), &q, &surfaces).unwrap();
+    let placed: Vec<_> = objects
+        .into_iter()
+        .map(|(a, xy)| {
+            let name = a.name.clone();
+            (a, ObjectPlacement { object: name, position_m: xy, yaw_rad: 0.0 })
+        })
+        .collect();
+    let mut scene = build_scene(&Physics::default(), &Table::default(), &placed, 0.002, &links);
+    let report = settle(&mut scene, 2.0, &Placement::default());
+    assert!(report.ok(), "{}", report.problems());
+    (scene, q_obs)
+}
+
+fn top_down(center: Vec3, width_m: f32, closing: Vec3) -> Grasp {
+    Grasp { center_m: center, approach: -Vec3::Z, closing, width_m, depth_m: 0.01, score: 1.0 }
+}
+
+fn run(
+    robot: &Robot,
+    scene: &mut Scene,
+    q_obs: [f64; 6],
+    target: usize,
+    grasp: &Grasp,
+    gripper: &Gripper,
+) -> Execution {
+    let motion = Motion::default();
+    let mut driver = ArmDriver::new(robot, scene, base(), q_obs);
+    let planned = plan_grasp(&driver, grasp, &motion, 0.5).expect("grasp reachable");
+    execute(scene, &mut driver, target, &planned, gripper, &motion, 0.5, &mut |_, _, _| {})
+}
+
+#[test]
+fn a_top_down_grasp_lifts_the_can() {
+    let robot = robot();
+    let gripper = Gripper::default();
+    let (mut scene, q_obs) = scene_with(&robot, vec![(can(), [0.0, 0.0])], &gripper);
+    let c = scene.object_pose(0).translation;
+    let grasp = top_down(Vec3::new(c.x, c.y, 0.085), 0.066, Vec3::Y);
+    let e = run(&robot, &mut scene, q_obs, 0, &grasp, &gripper);
+    assert!(e.verdict.success, "{:?}", e.verdict);
+    let lift = e.verdict.evidence.final_height_m.unwrap();
+    assert!(lift > 0.14, "lifted {lift}");
+    let names: Vec<&str> = e.phases.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["pregrasp", "approach", "close", "lift", "hold"]);
+}
+
+#[test]
+fn closing_on_air_is_empty() {
+    let robot = robot();
+    let gripper = Gripper::default();
+    let (mut scene, q_obs) = scene_with(&robot, vec![(can(), [0.0, 0.0])], &gripper);
+    let grasp = top_down(Vec3::new(0.15, 0.1, 0.06), 0.066, Vec3::Y);
+    let e = run(&robot, &mut scene, q_obs, 0, &grasp, &gripper);
+    assert_eq!(e.verdict.failure, Some(FailureKind::Empty), "{:?}", e.verdict);
+}
+
+#[test]
+fn pads_of_too_little_friction_let_the_can_slip() {
+    // Coulomb: two pads at 45 N hold 2 * mu * 45 N; the full can weighs 3.6 N, so it slips
+    // for mu below 0.04 (at mu = 0.1 the physics holds it: 9 N > 3.6 N).
+    let robot = robot();
+    let gripper = Gripper { pad_friction: 0.03, grip_force_n: 45.0, ..Gripper::default() };
+    let (mut scene, q_obs) = scene_with(&robot, vec![(can(), [0.0, 0.0])], &gripper);
+    let c = scene.object_pose(0).translation;
+    let grasp = top_down(Vec3::new(c.x, c.y, 0.085), 0.066, Vec3::Y);
+    let e = run(&robot, &mut scene, q_obs, 0, &grasp, &gripper);
+    assert_eq!(e.verdict.failure, Some(FailureKind::Slipped), "{:?}", e.verdict);
+}
+
+#[test]
+fn approaching_through_a_neighbour_is_a_collision() {
+    let robot = robot();
+    let gripper = Gripper::default();
+    let block = asset("block", TriMesh::cuboid(Vec3::new(0.05, 0.05, 0.1)), 0.3, 0.6);
+    let (mut scene, q_obs) = scene_with(&robot, vec![(can(), [0.0, 0.0]), (block, [0.0, 0.075])], &gripper);
+    let c = scene.object_pose(0).translation;
+    // Closing along y: the opened +y finger comes down onto the block beside the can.
+    let grasp = top_down(Vec3::new(c.x, c.y, 0.085), 0.066, Vec3::Y);
+    let e = run(&robot, &mut scene, q_obs, 0, &grasp, &gripper);
+    assert_eq!(e.verdict.failure, Some(FailureKind::Collision), "{:?}", e.verdict);
+    assert_eq!(e.verdict.evidence.first_struck.as_deref(), Some("block"));
+}
