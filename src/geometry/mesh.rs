@@ -212,11 +212,9 @@ impl TriMesh {
                 }
             }
         }
-        // With the profile bottom-to-top and phi counter-clockwise, the winding above faces
-        // inward; flip so that normals point out.
-        for t in &mut triangles {
-            t.swap(1, 2);
-        }
+        // With the profile bottom-to-top and phi counter-clockwise, the winding above already
+        // faces outward (the normal of [a_k, a_k1, b_k1] is d(phi) x d(z), pointing away from
+        // the axis).
         TriMesh { positions, triangles }
     }
 }

@@ -97,24 +97,21 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<Vec<ObjPart>, InputError> {
             _ => {}
         }
     }
-    // Re-index each part over only the vertices it uses, in first-use order.
+    // Re-index each part over only the vertices it uses, in file order, so that writing a
+    // parsed file gives back the same text.
     let mut out = Vec::new();
     for (name, tris) in parts {
         if tris.is_empty() {
             continue;
         }
-        let mut map = std::collections::HashMap::new();
-        let mut mesh = TriMesh::default();
-        for t in tris {
-            let mut local = [0u32; 3];
-            for (j, &g) in t.iter().enumerate() {
-                local[j] = *map.entry(g).or_insert_with(|| {
-                    mesh.positions.push(positions[g as usize]);
-                    (mesh.positions.len() - 1) as u32
-                });
-            }
-            mesh.triangles.push(local);
-        }
+        let mut used: Vec<u32> = tris.iter().flatten().copied().collect();
+        used.sort_unstable();
+        used.dedup();
+        let local = |g: u32| used.binary_search(&g).expect("collected above") as u32;
+        let mesh = TriMesh {
+            positions: used.iter().map(|&g| positions[g as usize]).collect(),
+            triangles: tris.iter().map(|t| t.map(local)).collect(),
+        };
         out.push(ObjPart { name, mesh });
     }
     if out.is_empty() {
