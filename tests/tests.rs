@@ -1,0 +1,3 @@
+//! Integration tests in one binary, one module per topic.
+
+mod assets;
