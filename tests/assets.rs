@@ -259,6 +259,10 @@ diameter_m = 0.075
 height_m = 0.072
 "#;
 
+/// Put in place of the fruit's `kind`, a mug (the fruit's diameter and height follow) whose
+/// handle leaves no room for a finger.
+const MUG_TOO_NARROW: &str = "kind = \"mug\"\nwall_m = 0.005\nhandle_span_m = 0.09\nhandle_height_m = 0.06";
+
 fn parse(text: &str) -> Result<Catalog, graspbench::error::InputError> {
     Catalog::parse(Path::new("bad/catalog.toml"), text)
 }
@@ -277,6 +281,7 @@ fn bad_catalogue_input_names_the_file_and_the_field() {
         (ONE_OBJECT.replace("kind = \"fruit\"", "kind = \"pear\""), "object[0].shape", "pear"),
         (ONE_OBJECT.replace("split = \"paper\"", "split = \"similar\""), "object[0].split", "similar"),
         (ONE_OBJECT.replace("meshes/apple.obj", "/tmp/apple.obj"), "object[0].visual_mesh", "relative"),
+        (ONE_OBJECT.replace("kind = \"fruit\"", MUG_TOO_NARROW), "object[0].shape.handle_span_m", "gap"),
         (
             format!("{ONE_OBJECT}{}", ONE_OBJECT.replace("apple.obj", "a.obj").replace("_collision", "_c")),
             "object[1].name",
@@ -285,6 +290,7 @@ fn bad_catalogue_input_names_the_file_and_the_field() {
     ];
     for (text, field, reason) in cases {
         let err = parse(&text).expect_err(field);
+        println!("{err}");
         assert_eq!(err.file, Path::new("bad/catalog.toml"));
         assert!(err.field.starts_with(field), "expected field {field}, got {err}");
         assert!(err.to_string().contains(reason), "expected `{reason}` in {err}");
@@ -305,7 +311,7 @@ fn missing_mesh_file_names_the_catalogue_field() {
     // Generated, it loads.
     write_all(&path).unwrap();
     let m = c.load_object("apple").unwrap();
-    assert_eq!(m.collision_parts.len(), 1);
+    assert!(!m.collision_parts.is_empty() && m.collision_names.iter().all(|n| n.starts_with("slice")));
     assert_eq!(m.true_shape(), &m.visual);
 }
 
@@ -329,4 +335,68 @@ fn regenerate_committed_meshes() {
     for p in write_all(&catalog_path()).unwrap() {
         println!("wrote {}", p.display());
     }
+}
+
+#[test]
+fn collision_shapes_fill_the_visual_volume() {
+    let c = catalog();
+    for (name, m) in all_meshes(&c) {
+        let v = m.visual.volume_m3();
+        let ratio = m.collision_parts.iter().map(|p| p.volume_m3()).sum::<f32>() / v;
+        let mass = c.get(&name).unwrap().mass_kg;
+        println!("{name:14} visual {:6.1} cm3, collision/visual {ratio:.3}, density {:5.0} kg/m3", v * 1e6, mass / v);
+        // The bowl's wall pieces are thinner than the wall at their corners (their inner faces
+        // touch the bore only at their centres, never cutting into it); a food can's hull
+        // spans its seams.
+        let range = if name == "bowl" { 0.55..1.0 } else { 0.93..1.12 };
+        assert!(range.contains(&ratio), "{name}: collision/visual volume {ratio}");
+    }
+}
+
+#[test]
+fn every_object_rests_still_in_its_catalogue_pose() {
+    use rapier3d::prelude::*;
+    let c = catalog();
+    let mut restless = Vec::new();
+    for (name, m) in all_meshes(&c) {
+        let spec = c.get(&name).unwrap();
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vec3::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = 1.0 / 240.0;
+        // Rapier's default prediction distance (0.02 m at length unit 1) keeps speculative
+        // contacts of parts up to 2 cm above the table, which tilt a bowl or a banana by about
+        // 2.5 degrees at rest; 2 mm (the scale of these objects) does not.
+        world.integration_parameters.normalized_prediction_distance =
+            std::env::var("PREDICTION_M").ok().and_then(|v| v.parse().ok()).unwrap_or(0.002);
+        let ground = world.bodies.insert(RigidBodyBuilder::fixed().translation(Vec3::new(0.0, 0.0, -0.05)));
+        let table = ColliderBuilder::cuboid(0.5, 0.5, 0.05).friction(0.6);
+        world.colliders.insert_with_parent(table, ground, &mut world.bodies);
+        let parts: Vec<(Pose3, SharedShape)> = m
+            .collision_parts
+            .iter()
+            .map(|p| (Pose3::IDENTITY, SharedShape::convex_hull(&p.positions).expect("a convex part")))
+            .collect();
+        let start = Vec3::new(0.0, 0.0, 0.0005);
+        let body = world.bodies.insert(RigidBodyBuilder::dynamic().translation(start));
+        let collider = ColliderBuilder::compound(parts).mass(spec.mass_kg).friction(spec.friction);
+        world.colliders.insert_with_parent(collider, body, &mut world.bodies);
+        for _ in 0..240 {
+            world.step();
+        }
+        let pose = *world.bodies[body].position();
+        // Tilt of the body's up axis (a turn about z is no loss of the pose).
+        let tilt = (pose.rotation * Vec3::Z).angle_between(Vec3::Z);
+        let drift = (pose.translation - start).truncate().length();
+        let z = pose.translation.z;
+        println!(
+            "{name:14} after 1 s: tilt {:.2} deg, drift {:.2} mm, z {:+.2} mm",
+            tilt.to_degrees(),
+            drift * 1e3,
+            z * 1e3
+        );
+        if !(tilt < 0.05 && drift < 0.003 && z.abs() < 0.002) {
+            restless.push(name);
+        }
+    }
+    assert!(restless.is_empty(), "not at rest in their catalogue pose: {restless:?}");
 }

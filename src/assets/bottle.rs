@@ -5,12 +5,14 @@ use std::f64::consts::FRAC_PI_2;
 
 use serde::{Deserialize, Serialize};
 
-use super::builder::MeshBuilder;
+use super::builder::{MeshBuilder, pie_slices, revolved_rings};
 use super::shape::{Dims, Generated, lerp_steps};
 use crate::error::InputError;
 
 /// Points around the visual mesh (the collision hull takes every other one).
 const SEGMENTS: usize = 40;
+/// Convex pie slices of the collision shape (see [`pie_slices`]).
+const SLICES: usize = 10;
 /// Steps of the shoulder curve.
 const SHOULDER_STEPS: usize = 8;
 /// Steps of each rounded edge.
@@ -89,7 +91,7 @@ impl BottleShape {
 
     pub(crate) fn generate(&self) -> Generated {
         let visual = MeshBuilder::revolve(&self.profile(FILLET_STEPS, SHOULDER_STEPS), SEGMENTS);
-        let hull = MeshBuilder::revolve(&self.profile(FILLET_STEPS / 2, SHOULDER_STEPS / 2), SEGMENTS / 2);
-        Generated { visual, pieces: vec![("hull".into(), hull.positions)], centre_xy: true }
+        let (rings, axis) = revolved_rings(&self.profile(FILLET_STEPS / 2, SHOULDER_STEPS / 2), SEGMENTS / 2);
+        Generated { visual, pieces: pie_slices(&rings, &axis, SLICES), centre_xy: true }
     }
 }

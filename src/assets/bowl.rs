@@ -5,7 +5,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use serde::{Deserialize, Serialize};
 
-use super::builder::{MeshBuilder, unit_angle};
+use super::builder::{MeshBuilder, pie_slices, unit_angle};
 use super::shape::{Dims, Generated, lerp_steps};
 use crate::error::InputError;
 use crate::math::DVec3;
@@ -110,15 +110,20 @@ impl BowlShape {
                 pieces.push((format!("wall_{band}_{j:02}"), points));
             }
         }
+        // The base as pie slices (see `pie_slices` for why not one disc).
         let rf = 0.5 * self.base_diameter_m;
-        let mut base = Vec::new();
-        for z in [0.0, self.wall_m] {
-            for k in 0..2 * SECTORS {
-                let (s, c) = unit_angle(k, 2 * SECTORS);
-                base.push(DVec3::new(rf * c, rf * s, z));
-            }
+        let rim = |z: f64| -> Vec<DVec3> {
+            (0..2 * SECTORS)
+                .map(|k| {
+                    let (s, c) = unit_angle(k, 2 * SECTORS);
+                    DVec3::new(rf * c, rf * s, z)
+                })
+                .collect()
+        };
+        let axis = [DVec3::ZERO, DVec3::new(0.0, 0.0, self.wall_m)];
+        for (name, points) in pie_slices(&[rim(0.0), rim(self.wall_m)], &axis, SECTORS) {
+            pieces.push((name.replace("slice", "base"), points));
         }
-        pieces.push(("base".into(), base));
         Generated { visual, pieces, centre_xy: true }
     }
 }

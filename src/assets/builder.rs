@@ -192,6 +192,18 @@ impl MeshBuilder {
             / 6.0
     }
 
+    /// The centre of mass of the enclosed solid at uniform density.
+    pub fn centroid(&self) -> DVec3 {
+        let (mut sum, mut volume) = (DVec3::ZERO, 0.0);
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.positions[i as usize]);
+            let v = a.dot(b.cross(c));
+            sum += v * (a + b + c);
+            volume += v;
+        }
+        sum / (4.0 * volume)
+    }
+
     /// Flips every triangle when the mesh encloses a negative volume.
     pub fn orient_outward(&mut self) {
         if self.signed_volume() < 0.0 {
@@ -229,6 +241,51 @@ pub(crate) fn quantize(x: f64) -> f32 {
 /// [`quantize`] for each coordinate.
 pub(crate) fn quantize_point(p: DVec3) -> Vec3 {
     Vec3::new(quantize(p.x), quantize(p.y), quantize(p.z))
+}
+
+/// Convex pie slices of a solid that is convex and built from stacked rings around +z (ring
+/// `i`'s point `k` at the same angle in every ring), each slice the points of its angles in
+/// every ring plus the points on the axis (the poles).
+///
+/// Why slices rather than one hull: parry 0.31 gives a contact manifold at most the first four
+/// vertices of a face (`ConvexPolyhedron::local_support_feature`), so a flat n-gon base lets
+/// a body rest on a sliver of its base and rock. A slice of two steps has a base of four
+/// vertices (the centre and three rim points), and the slices together hold the whole base.
+pub(crate) fn pie_slices(rings: &[Vec<DVec3>], axis: &[DVec3], slices: usize) -> Vec<(String, Vec<DVec3>)> {
+    let n = rings[0].len();
+    assert!(n.is_multiple_of(slices), "{n} ring points do not split into {slices} slices");
+    let per = n / slices;
+    (0..slices)
+        .map(|j| {
+            let mut points: Vec<DVec3> = axis.to_vec();
+            for ring in rings {
+                points.extend((j * per..=(j + 1) * per).map(|k| ring[k % n]));
+            }
+            (format!("slice_{j:02}"), points)
+        })
+        .collect()
+}
+
+/// The rings and the axis points (poles) of a surface of revolution, as
+/// [`MeshBuilder::revolve`] places them.
+pub(crate) fn revolved_rings(profile: &[[f64; 2]], segments: usize) -> (Vec<Vec<DVec3>>, Vec<DVec3>) {
+    let mut rings = Vec::new();
+    let mut axis = Vec::new();
+    for &[r, z] in profile {
+        if r <= 0.0 {
+            axis.push(DVec3::new(0.0, 0.0, z));
+        } else {
+            rings.push(
+                (0..segments)
+                    .map(|k| {
+                        let (s, c) = unit_angle(k, segments);
+                        DVec3::new(r * c, r * s, z)
+                    })
+                    .collect(),
+            );
+        }
+    }
+    (rings, axis)
 }
 
 /// The convex hull of `points`, computed on their grid-rounded values so that the written hull
@@ -277,6 +334,13 @@ mod tests {
             let exact = std::f64::consts::PI * 0.5 * 4.0;
             assert!((m.signed_volume() - exact).abs() / exact < 0.01, "{}", m.signed_volume());
         }
+    }
+
+    #[test]
+    fn centroid_of_a_shifted_cylinder() {
+        let mut m = MeshBuilder::revolve(&[[0.0, 0.0], [1.0, 0.0], [1.0, 2.0], [0.0, 2.0]], 32);
+        m.map(|p| p + DVec3::new(3.0, 0.0, 0.0));
+        assert!((m.centroid() - DVec3::new(3.0, 0.0, 1.0)).length() < 1e-9, "{}", m.centroid());
     }
 
     #[test]

@@ -5,12 +5,14 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use serde::{Deserialize, Serialize};
 
-use super::builder::MeshBuilder;
+use super::builder::{MeshBuilder, pie_slices, revolved_rings};
 use super::shape::{Dims, Generated};
 use crate::error::InputError;
 
 /// Points around the visual mesh (the collision hull takes every other one).
 const SEGMENTS: usize = 40;
+/// Convex pie slices of the collision shape (see [`pie_slices`]).
+const SLICES: usize = 10;
 /// Steps of each taper curve (neck, base).
 const TAPER_STEPS: usize = 6;
 /// Steps of the bottom dome.
@@ -87,22 +89,12 @@ impl CanShape {
         c.below("lid_recess_m", recesses, 0.5 * self.height_m, "0.5 x height_m for lid and bottom recesses")
     }
 
-    /// The profile as `[radius, z]`: up from the bottom's centre, out to the standing ring, up
-    /// the side and in over the lid to its centre.
-    fn profile(&self, taper_steps: usize) -> Vec<[f64; 2]> {
+    /// The outer silhouette as `[radius, z]`, from the standing ring up to the top seam's edge.
+    fn silhouette(&self, taper_steps: usize) -> Vec<[f64; 2]> {
         let (r, h) = (0.5 * self.diameter_m, self.height_m);
         let (rt, rb) = (0.5 * self.top_d(), 0.5 * self.bottom_d());
         let (tt, tb, rim) = (self.top_taper_height_m, self.bottom_taper_height_m, self.rim_height_m);
-        // Width of the flat top of each seam.
-        let lip_t = (0.15 * rt).min(0.0015);
-        let lip_b = (0.15 * rb).min(0.0015);
-        let mut p = vec![[0.0, self.bottom_recess_m]];
-        // The bottom dome, highest at the centre, down to the inside of the standing ring.
-        for k in 1..=DOME_STEPS {
-            let s = k as f64 / DOME_STEPS as f64;
-            p.push([s * (rb - lip_b), self.bottom_recess_m * (1.0 - s * s)]);
-        }
-        p.push([rb, 0.0]);
+        let mut p = vec![[rb, 0.0]];
         if tb > 0.0 {
             // A rounded taper from the ring out and up to the body.
             for k in 1..=taper_steps {
@@ -132,7 +124,24 @@ impl CanShape {
             // A seam no wider than the body: the body's top edge.
             p.push([r, h]);
         }
-        let rt = rt.min(r);
+        p
+    }
+
+    /// The profile as `[radius, z]`: up from the bottom's centre, out to the standing ring, up
+    /// the side and in over the lid to its centre.
+    fn profile(&self, taper_steps: usize) -> Vec<[f64; 2]> {
+        let h = self.height_m;
+        let (rt, rb) = ((0.5 * self.top_d()).min(0.5 * self.diameter_m), 0.5 * self.bottom_d());
+        // Width of the flat top of each seam.
+        let lip_t = (0.15 * rt).min(0.0015);
+        let lip_b = (0.15 * rb).min(0.0015);
+        let mut p = vec![[0.0, self.bottom_recess_m]];
+        // The bottom dome, highest at the centre, down to the inside of the standing ring.
+        for k in 1..=DOME_STEPS {
+            let s = k as f64 / DOME_STEPS as f64;
+            p.push([s * (rb - lip_b), self.bottom_recess_m * (1.0 - s * s)]);
+        }
+        p.extend(self.silhouette(taper_steps));
         p.push([rt - lip_t, h]);
         if self.lid_recess_m > 0.0 {
             p.push([rt - 2.0 * lip_t, h - self.lid_recess_m]);
@@ -145,7 +154,12 @@ impl CanShape {
 
     pub(crate) fn generate(&self) -> Generated {
         let visual = MeshBuilder::revolve(&self.profile(TAPER_STEPS), SEGMENTS);
-        let hull = MeshBuilder::revolve(&self.profile(TAPER_STEPS / 2), SEGMENTS / 2);
-        Generated { visual, pieces: vec![("hull".into(), hull.positions)], centre_xy: true }
+        // The collision shape fills the recessed lid and bottom (as their hull would), so that
+        // each slice's base is the centre and three rim points.
+        let mut profile = vec![[0.0, 0.0]];
+        profile.extend(self.silhouette(TAPER_STEPS / 2));
+        profile.push([0.0, self.height_m]);
+        let (rings, axis) = revolved_rings(&profile, SEGMENTS / 2);
+        Generated { visual, pieces: pie_slices(&rings, &axis, SLICES), centre_xy: true }
     }
 }

@@ -5,14 +5,16 @@ use std::f64::consts::FRAC_PI_2;
 
 use serde::{Deserialize, Serialize};
 
-use super::builder::{MeshBuilder, unit_angle};
+use super::builder::{MeshBuilder, pie_slices, unit_angle};
 use super::shape::{Dims, Generated, lerp_steps, signed_pow};
 use crate::error::InputError;
 use crate::math::DVec3;
 
-/// Points around the visual mesh (the collision hull takes every other one).
+/// Points around the visual mesh (the collision slices take every other one).
 const SEGMENTS: usize = 48;
-/// Rings from the footprint to the top of the visual mesh (the hull takes every other one).
+/// Convex pie slices of the collision shape, about the highest point (see [`pie_slices`]).
+const SLICES: usize = 12;
+/// Rings from the footprint to the top of the visual mesh (the slices take every other one).
 const RINGS: usize = 16;
 
 /// A dome over a footprint of `length_m` (x, front at +x) by `width_m` (y), `height_m` high.
@@ -76,14 +78,14 @@ impl DomeShape {
             .collect()
     }
 
-    fn build(&self, rings: usize, segments: usize) -> MeshBuilder {
-        let stack: Vec<Vec<DVec3>> = (0..rings).map(|j| self.ring(j, rings, segments)).collect();
-        MeshBuilder::stack(DVec3::ZERO, &stack, DVec3::new(0.0, 0.0, self.height_m))
+    fn rings(&self, rings: usize, segments: usize) -> Vec<Vec<DVec3>> {
+        (0..rings).map(|j| self.ring(j, rings, segments)).collect()
     }
 
     pub(crate) fn generate(&self) -> Generated {
-        let visual = self.build(RINGS, SEGMENTS);
-        let hull = self.build(RINGS / 2, SEGMENTS / 2);
-        Generated { visual, pieces: vec![("hull".into(), hull.positions)], centre_xy: true }
+        let poles = [DVec3::ZERO, DVec3::new(0.0, 0.0, self.height_m)];
+        let visual = MeshBuilder::stack(poles[0], &self.rings(RINGS, SEGMENTS), poles[1]);
+        let pieces = pie_slices(&self.rings(RINGS / 2, SEGMENTS / 2), &poles, SLICES);
+        Generated { visual, pieces, centre_xy: true }
     }
 }

@@ -5,12 +5,14 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use serde::{Deserialize, Serialize};
 
-use super::builder::MeshBuilder;
+use super::builder::{MeshBuilder, pie_slices, revolved_rings};
 use super::shape::{Dims, Generated, lerp_steps, signed_pow};
 use crate::error::InputError;
 
 /// Points around the visual mesh (the collision hull takes every other one).
 const SEGMENTS: usize = 40;
+/// Convex pie slices of the collision shape (see [`pie_slices`]).
+const SLICES: usize = 10;
 /// Profile steps from the bottom to the top pole of the visual mesh (the hull takes every other).
 const PROFILE_STEPS: usize = 32;
 
@@ -111,12 +113,12 @@ impl FruitShape {
 
     pub(crate) fn generate(&self) -> Generated {
         let profile = self.profile(PROFILE_STEPS);
-        // The hull's points are a subset of the visual vertices, so the hull lies inside.
+        // The slices' points are a subset of the visual vertices, so the slices lie inside.
         let first = usize::from(self.flat_bottom_diameter_m > 0.0);
         let coarse: Vec<[f64; 2]> =
             profile[..first].iter().chain(profile[first..].iter().step_by(2)).copied().collect();
         let visual = MeshBuilder::revolve(&profile, SEGMENTS);
-        let hull = MeshBuilder::revolve(&coarse, SEGMENTS / 2);
-        Generated { visual, pieces: vec![("hull".into(), hull.positions)], centre_xy: true }
+        let (rings, axis) = revolved_rings(&coarse, SEGMENTS / 2);
+        Generated { visual, pieces: pie_slices(&rings, &axis, SLICES), centre_xy: true }
     }
 }

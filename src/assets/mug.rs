@@ -6,7 +6,7 @@ use std::f64::consts::PI;
 
 use serde::{Deserialize, Serialize};
 
-use super::builder::{MeshBuilder, Section, unit_angle};
+use super::builder::{MeshBuilder, Section, pie_slices, unit_angle};
 use super::shape::{Dims, Generated, lerp_steps};
 use crate::error::InputError;
 use crate::math::DVec3;
@@ -188,14 +188,20 @@ impl MugShape {
             }
             pieces.push((format!("wall_{j:02}"), points));
         }
-        let mut slab = Vec::new();
-        for z in [0.0, b] {
-            for k in 0..2 * n {
-                let (s, c) = unit_angle(k, 2 * n);
-                slab.push(DVec3::new(r * c, r * s, z));
-            }
+        // The bottom as pie slices under the wall sectors (see `pie_slices` for why not one
+        // disc).
+        let rim = |z: f64| -> Vec<DVec3> {
+            (0..2 * n)
+                .map(|k| {
+                    let (s, c) = unit_angle(k, 2 * n);
+                    DVec3::new(r * c, r * s, z)
+                })
+                .collect()
+        };
+        let axis = [DVec3::ZERO, DVec3::new(0.0, 0.0, b)];
+        for (name, points) in pie_slices(&[rim(0.0), rim(b)], &axis, n) {
+            pieces.push((name.replace("slice", "bottom"), points));
         }
-        pieces.push(("bottom".into(), slab));
         let step = 3;
         for (i, pair) in sections.iter().step_by(step).collect::<Vec<_>>().windows(2).enumerate() {
             let mut points = pair[0].ring(HANDLE_SEGMENTS / 2);

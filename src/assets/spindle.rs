@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::builder::MeshBuilder;
 use super::shape::{Dims, Generated, lerp_steps};
 use crate::error::InputError;
-use crate::math::DVec3;
+use crate::math::{DQuat, DVec3};
 
 /// Points around the visual mesh (the collision hull takes every other one).
 const SEGMENTS: usize = 40;
@@ -17,7 +17,8 @@ const HALF_STEPS: usize = 16;
 
 /// A body of revolution about its long axis, lying on its side with that axis along x.
 ///
-/// The bounding box is exactly `length_m` x `diameter_m` x `diameter_m`. Each half (from the
+/// The bounding box is exactly `length_m` x `diameter_m` x `diameter_m` when the body is
+/// symmetric; an unsymmetric one is tilted about y to the pose it rests in. Each half (from the
 /// widest circle to one end) is a superellipse: exponent 2 gives an ellipsoid's end, below 2 a
 /// pointed end, high values a flat, rounded end (a marker's cap).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -88,6 +89,40 @@ impl SpindleShape {
         visual.map(lay);
         let mut hull = MeshBuilder::revolve(&coarse, SEGMENTS / 2);
         hull.map(lay);
+        let symmetric = self.widest_at == 0.5 && self.end_exponents[0] == self.end_exponents[1];
+        if !symmetric {
+            // Lying with its axis level, an unsymmetric body would touch the plane at its widest
+            // circle with its centre of mass off to one side, and tip: turn it to where it rests.
+            let tilt = rest_tilt(&visual);
+            let turn = DQuat::from_rotation_y(tilt);
+            visual.map(|p| turn * p);
+            hull.map(|p| turn * p);
+        }
         Generated { visual, pieces: vec![("hull".into(), hull.positions)], centre_xy: true }
     }
+}
+
+/// The tilt about y (radians, within +-0.6) at which the lowest point of `mesh` lies straight
+/// below its centre of mass (found by bisection), or 0 when there is none in that range.
+fn rest_tilt(mesh: &MeshBuilder) -> f64 {
+    let com = mesh.centroid();
+    let offset = |tilt: f64| {
+        let turn = DQuat::from_rotation_y(tilt);
+        let lowest = mesh
+            .positions
+            .iter()
+            .map(|p| turn * *p)
+            .fold(DVec3::splat(f64::INFINITY), |low, p| if p.z < low.z { p } else { low });
+        lowest.x - (turn * com).x
+    };
+    let (mut lo, mut hi) = (-0.6, 0.6);
+    let (f_lo, f_hi) = (offset(lo), offset(hi));
+    if f_lo.signum() == f_hi.signum() {
+        return 0.0;
+    }
+    for _ in 0..40 {
+        let mid = 0.5 * (lo + hi);
+        if offset(mid).signum() == f_lo.signum() { lo = mid } else { hi = mid }
+    }
+    0.5 * (lo + hi)
 }
