@@ -151,9 +151,9 @@ impl BananaShape {
         0.5 * (lo + hi)
     }
 
-    /// The final sections: the arc length and the turn fitted to the bounding box, then the
-    /// remainder taken up by a scaling in x and y.
-    fn fitted_sections(&self) -> Vec<Section> {
+    /// The centre line's length and the turn about z that give the bounding box's ratio at
+    /// its length (a fixed-point iteration on the length).
+    fn fit(&self) -> (f64, f64) {
         let mut arc = 1.1 * self.length_m;
         let mut yaw = 0.0;
         for _ in 0..8 {
@@ -161,6 +161,12 @@ impl BananaShape {
             let (x, _) = Self::extent(&self.sections(arc, yaw));
             arc *= self.length_m / x;
         }
+        (arc, yaw)
+    }
+
+    /// The final sections: the fitted banana, the remainder taken up by a scaling in x and y.
+    fn fitted_sections(&self) -> Vec<Section> {
+        let (arc, yaw) = self.fit();
         let mut sections = self.sections(arc, yaw);
         let (x, y) = Self::extent(&sections);
         let scale = DVec3::new(self.length_m / x, self.width_m / y, 1.0);
@@ -187,5 +193,36 @@ impl BananaShape {
             })
             .collect();
         Generated { visual, pieces, centre_xy: true }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ycb() -> BananaShape {
+        BananaShape {
+            length_m: 0.178,
+            width_m: 0.109,
+            thickness_m: 0.037,
+            bend_deg: default_bend(),
+            section_aspect: default_aspect(),
+            stalk_length_m: default_stalk_length(),
+            stalk_diameter_m: default_stalk_diameter(),
+            tip_diameter_m: default_tip_diameter(),
+        }
+    }
+
+    #[test]
+    fn a_natural_banana_fits_the_ycb_box_by_a_modest_turn() {
+        let b = ycb();
+        let (arc, yaw) = b.fit();
+        // A banana about 0.2 m along its centre line, turned by well under 45 degrees.
+        println!("centre line {arc:.4} m, turned {:.2} deg", yaw.to_degrees());
+        assert!((0.17..0.24).contains(&arc), "centre line {arc} m");
+        assert!((0.05..0.6).contains(&yaw), "turn {} deg", yaw.to_degrees());
+        // Little is left for the final scaling.
+        let (x, y) = BananaShape::extent(&b.sections(arc, yaw));
+        assert!((x / b.length_m - 1.0).abs() < 0.01 && (y / b.width_m - 1.0).abs() < 0.01, "{x} x {y}");
     }
 }
