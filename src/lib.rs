@@ -26,9 +26,13 @@ pub mod rng;
 pub mod geometry;
 
 pub mod assets;
+pub mod perception;
 pub mod robot;
 pub mod scenario;
 pub mod scene;
 pub mod sensor;
+
+pub mod judge;
+pub mod report;
 
 pub mod cli;

@@ -212,9 +212,7 @@ impl TriMesh {
                 }
             }
         }
-        // With the profile bottom-to-top and phi counter-clockwise, the winding above already
-        // faces outward (the normal of [a_k, a_k1, b_k1] is d(phi) x d(z), pointing away from
-        // the axis).
+        // Bottom-to-top profile and counter-clockwise phi: these windings face outward.
         TriMesh { positions, triangles }
     }
 }

@@ -97,8 +97,8 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<Vec<ObjPart>, InputError> {
             _ => {}
         }
     }
-    // Re-index each part over only the vertices it uses, in file order, so that writing a
-    // parsed file gives back the same text.
+    // Re-index each part over only the vertices it uses, in file order (so that a written
+    // file reads back to the same mesh).
     let mut out = Vec::new();
     for (name, tris) in parts {
         if tris.is_empty() {
@@ -110,7 +110,7 @@ pub fn parse_obj(path: &Path, text: &str) -> Result<Vec<ObjPart>, InputError> {
         let local = |g: u32| used.binary_search(&g).expect("collected above") as u32;
         let mesh = TriMesh {
             positions: used.iter().map(|&g| positions[g as usize]).collect(),
-            triangles: tris.iter().map(|t| t.map(local)).collect(),
+            triangles: tris.iter().map(|t| [local(t[0]), local(t[1]), local(t[2])]).collect(),
         };
         out.push(ObjPart { name, mesh });
     }
