@@ -15,10 +15,9 @@ use super::shape::{Dims, Generated, lerp_steps};
 use crate::error::InputError;
 use crate::math::{DQuat, DVec3};
 
-/// Sections along the visual mesh (the collision slices start at every fourth).
+/// Sections along the visual mesh (the collision slices span four steps each).
 const STEPS: usize = 48;
-/// Points around the visual section (the collision slices take every other one); multiples of
-/// 4 put a point on the section's lowest line.
+/// Points around each section, half a step off its axes (see [`Section::staggered`]).
 const SEGMENTS: usize = 24;
 /// Convex slices of the collision shape.
 const SLICES: usize = 12;
@@ -99,7 +98,10 @@ impl BananaShape {
         let rho = arc_m / bend;
         let stalk = (self.stalk_length_m / arc_m).min(0.5);
         let turn = DQuat::from_rotation_z(yaw);
-        let half_t = 0.5 * self.thickness_m;
+        // The rings are staggered so that each section rests on a flat facet (a face-to-face
+        // contact per collision slice); the facets' height is the thickness.
+        let facet = (PI / SEGMENTS as f64).cos();
+        let half_t = 0.5 * self.thickness_m / facet;
         (0..=STEPS)
             .map(|i| {
                 let t = lerp_steps(0.0, 1.0, i, STEPS);
@@ -117,9 +119,9 @@ impl BananaShape {
                 };
                 let psi = bend * (t - 0.5);
                 let (s, c) = psi.sin_cos();
-                let centre = turn * DVec3::new(rho * s, rho * c, b);
+                let centre = turn * DVec3::new(rho * s, rho * c, b * facet);
                 let radial = turn * DVec3::new(s, c, 0.0);
-                Section { centre, u: radial, v: DVec3::Z, radius_u: a, radius_v: b }
+                Section { centre, u: radial, v: DVec3::Z, radius_u: a, radius_v: b, staggered: true }
             })
             .collect()
     }
@@ -187,8 +189,8 @@ impl BananaShape {
         let per = STEPS / SLICES;
         let pieces = (0..SLICES)
             .map(|k| {
-                let mut points = sections[k * per].ring(SEGMENTS / 2);
-                points.extend(sections[(k + 1) * per].ring(SEGMENTS / 2));
+                let mut points = sections[k * per].ring(SEGMENTS);
+                points.extend(sections[(k + 1) * per].ring(SEGMENTS));
                 (format!("slice_{k:02}"), points)
             })
             .collect();

@@ -36,12 +36,15 @@ pub(crate) struct Section {
     pub radius_u: f64,
     /// Semi-axis along `v`, metres.
     pub radius_v: f64,
+    /// Whether the points sit half a step off the axes (so that `-v` meets a flat facet
+    /// between two points instead of a vertex).
+    pub staggered: bool,
 }
 
 impl Section {
     /// The `k`-th of `n` points around the section, the first on `+u`.
     pub fn point(&self, k: usize, n: usize) -> DVec3 {
-        let (s, c) = unit_angle(k, n);
+        let (s, c) = if self.staggered { unit_angle(2 * k + 1, 2 * n) } else { unit_angle(k, n) };
         self.centre + self.u * (c * self.radius_u) + self.v * (s * self.radius_v)
     }
 
@@ -328,6 +331,7 @@ mod tests {
                     v,
                     radius_u: 1.0,
                     radius_v: 0.5,
+                    staggered: false,
                 })
                 .collect();
             let m = MeshBuilder::sweep(&sections, 64);

@@ -157,7 +157,7 @@ impl MugShape {
                 let tangent = DVec3::new(a * c, 0.0, -b * s).normalize();
                 // In the handle's plane, across the tangent.
                 let u = DVec3::Y.cross(tangent);
-                Section { centre, u, v: DVec3::Y, radius_u: t, radius_v: 0.5 * self.handle_width_m }
+                Section { centre, u, v: DVec3::Y, radius_u: t, radius_v: 0.5 * self.handle_width_m, staggered: false }
             })
             .collect()
     }
