@@ -5,6 +5,14 @@
 //! then moves it so that its lowest point is at z = 0 and its footprint is centred on the
 //! origin: the centre of the bounding box in x and y, except for a [`MugShape`] whose origin is
 //! on the body's axis (the handle does not touch the table).
+//!
+//! Collision parts are convex point sets, written as their hulls. Round bodies standing on a
+//! flat base (fruit, cans, the bottle, the mouse) are split into pie slices rather than one
+//! hull: parry 0.31 builds a contact manifold from at most the first four vertices of a face,
+//! so a single hull with an n-gon base rests on a sliver of it and rocks. Hollow vessels are
+//! wall sectors over a sliced bottom, so the opening is really open; the mug's handle and the
+//! banana are chains of convex segments. Bodies lying on their side (lemon, strawberry, marker)
+//! and the boxes touch the table with faces of four corners and stay one hull.
 
 use std::path::Path;
 
