@@ -3,5 +3,6 @@
 //! Topic modules live in folders (`tests/robot/mod.rs`): a file directly under `tests/` would
 //! also be built and run as a test binary of its own.
 
+mod assets;
 mod execution;
 mod robot;
