@@ -1,10 +1,18 @@
-//! The command line: clap definitions and dispatch to the commands.
+//! The command line: clap definitions, and the mapping of outcomes to exit codes
+//! (0 success, 1 a check or gate failed, 2 bad input or internal error).
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
 
-/// graspbench: physics-simulated benchmark of language-guided 6-DoF grasping.
+use crate::commands;
+use crate::error::CheckFailed;
+use crate::trial::{GraspSource, Grounding};
+
+/// graspbench: a physics-simulated benchmark of language-guided 6-DoF grasping.
+///
+/// Exit codes: 0 success, 1 a check or gate failed, 2 bad input or internal error.
 #[derive(Debug, Parser)]
 #[command(name = "graspbench", version, about, long_about = None)]
 pub struct Cli {
@@ -15,9 +23,105 @@ pub struct Cli {
 
 /// The commands.
 #[derive(Debug, Subcommand)]
-pub enum Command {}
+pub enum Command {
+    /// Generate the object meshes from the catalogue, or check the committed ones.
+    Assets(AssetsArgs),
+    /// Run the trials of a scenario (with --dry-run: print the trial plan).
+    Run(RunArgs),
+    /// Drop and settle the scenes of a scenario, checking every object comes to rest.
+    Settle(SettleArgs),
+}
 
-/// Runs a parsed command line and maps the outcome to the exit code (0 ok, 1 check failed, 2 error).
+/// Arguments of `graspbench assets`.
+#[derive(Debug, Args)]
+pub struct AssetsArgs {
+    /// Compare the committed files with what the code generates instead of writing them
+    /// (exit 1 when any differs).
+    #[arg(long)]
+    pub check: bool,
+    /// The object catalogue.
+    #[arg(long, default_value = "assets/objects/catalog.toml")]
+    pub catalog: PathBuf,
+}
+
+/// Trial selection shared by the commands that go over a scenario's trials.
+#[derive(Debug, Args, Clone)]
+pub struct TrialSelection {
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Run only N trials, taken evenly across the groups (the first trial of every group,
+    /// then the second, ...). Trial contents do not depend on N.
+    #[arg(long, value_name = "N")]
+    pub trials: Option<usize>,
+    /// Run the I-th of N shards (every N-th selected trial, from I), or `auto` to read the
+    /// index and count from a Slurm array or a Kubernetes Indexed Job.
+    #[arg(long, value_name = "I/N|auto")]
+    pub shard: Option<String>,
+}
+
+/// Arguments of `graspbench run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// Which trials.
+    #[command(flatten)]
+    pub selection: TrialSelection,
+    /// Where the target's mask comes from.
+    #[arg(long, value_enum, default_value = "learned")]
+    pub grounding: Grounding,
+    /// Where grasp candidates come from.
+    #[arg(long, value_enum, default_value = "learned")]
+    pub grasps: GraspSource,
+    /// Parallel trials (default: the number of cores). Results do not depend on it.
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+    /// Output folder (default: `results/runs/<scenario>-<grounding>-<grasps>`); a folder that
+    /// holds finished trials of the same run is resumed.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the trial plan (index, group, target, distractors, instruction, seed) and stop.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// With --dry-run: print each trial's plan as one JSON line, drop poses included.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `graspbench settle`.
+#[derive(Debug, Args)]
+pub struct SettleArgs {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// Which trials.
+    #[command(flatten)]
+    pub selection: TrialSelection,
+    /// Parallel jobs (default: the number of cores).
+    #[arg(long, short = 'j')]
+    pub jobs: Option<usize>,
+}
+
+/// Runs a parsed command line and maps the outcome to the exit code.
 pub fn run(cli: Cli) -> ExitCode {
-    match cli.command {}
+    let result = match cli.command {
+        Command::Assets(args) => commands::assets::run(&args),
+        Command::Run(args) => commands::run::run(&args),
+        Command::Settle(args) => commands::settle::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe) {
+                return ExitCode::SUCCESS;
+            }
+            if let Some(failed) = e.downcast_ref::<CheckFailed>() {
+                eprintln!("check failed: {failed}");
+                ExitCode::from(1)
+            } else {
+                eprintln!("error: {e:#}");
+                ExitCode::from(2)
+            }
+        }
+    }
 }

@@ -1,5 +1,5 @@
-//! What a command loads once for a scenario: the scenario, its catalogue objects and the
-//! trial plan; and how a trial's scene is built from them.
+//! What a command loads once for a scenario: the scenario, its catalogue objects, the robot
+//! and the trial plan; and how a trial's scene is built from them.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -7,10 +7,14 @@ use std::sync::Arc;
 
 use crate::assets::Catalog;
 use crate::error::InputError;
+use crate::execution::observe::{camera_look_at, observation_configuration};
+use crate::math::{Pose3, Quat, Vec3};
+use crate::perception::grasp::gripper_model::GripperModel;
+use crate::robot::{ArmJoints, Robot};
 use crate::scenario::{LoadedScenario, PlanObject, TrialPlan, make_plan};
-use crate::scene::{ObjectAsset, Scene, build_scene};
+use crate::scene::{LinkSurfaces, ObjectAsset, Scene, build_scene, robot_link_specs};
 
-/// A scenario with everything its trials need, loaded once.
+/// A scenario with everything its trials need, loaded once and shared by all trials.
 pub struct Harness {
     /// The scenario.
     pub scenario: LoadedScenario,
@@ -22,10 +26,19 @@ pub struct Harness {
     pub assets: BTreeMap<String, Arc<ObjectAsset>>,
     /// The plan of every trial, in scenario order.
     pub plans: Vec<TrialPlan>,
+    /// The robot.
+    pub robot: Robot,
+    /// The pose of the robot's base in the world.
+    pub world_from_base: Pose3,
+    /// The arm configuration of the observation pose.
+    pub q_observe: ArmJoints,
+    /// The gripper's collision geometry, for grasp checks.
+    pub gripper: GripperModel,
 }
 
 impl Harness {
-    /// Loads a scenario, its catalogue and the meshes of its objects, and plans its trials.
+    /// Loads a scenario, its catalogue, the meshes of its objects and the robot, and plans its
+    /// trials.
     pub fn load(path: &Path, seed: Option<u64>) -> Result<Self, InputError> {
         let scenario = LoadedScenario::load(path)?;
         let seed = seed.unwrap_or(scenario.scenario.seed);
@@ -61,13 +74,39 @@ impl Harness {
             );
         }
         let plans = make_plan(&scenario, &plan_objects, seed)?;
-        Ok(Self { scenario, seed, catalog, assets, plans })
+        let robot = Robot::load(&scenario.robot_setup_path())?;
+        let s = &scenario.scenario;
+        let world_from_base = Pose3::from_parts(
+            Vec3::from_array(s.robot.base_position_m),
+            Quat::from_rotation_z(s.robot.base_yaw_deg.to_radians()),
+        );
+        let towards_robot =
+            (world_from_base.translation - Vec3::from_array(s.observation.look_at_m)).normalize_or_zero();
+        let camera = camera_look_at(
+            Vec3::from_array(s.observation.camera_position_m),
+            Vec3::from_array(s.observation.look_at_m),
+            towards_robot,
+        );
+        let q_observe = observation_configuration(&robot, world_from_base, camera).map_err(|e| {
+            InputError::new(&scenario.path, "observation", format!("the arm cannot put its camera there: {e}"))
+        })?;
+        let gripper = GripperModel::from_robot(&robot);
+        Ok(Self { scenario, seed, catalog, assets, plans, robot, world_from_base, q_observe, gripper })
     }
 
-    /// Builds the world of a trial with its objects at their drop poses (not yet settled).
-    pub fn build_scene(&self, plan: &TrialPlan) -> Scene {
+    /// Builds the world of a trial: the objects at their drop poses (not yet settled) and the
+    /// robot at the observation pose with its fingers open.
+    pub fn build_scene(&self, plan: &TrialPlan) -> Result<Scene, InputError> {
         let s = &self.scenario.scenario;
         let objects: Vec<_> = plan.placements.iter().map(|p| (self.assets[&p.object].clone(), p.clone())).collect();
-        build_scene(&s.physics, &s.table, &objects, s.placement.drop_height_m, Vec::new())
+        let open = vec![self.gripper.max_per_finger_m as f64; self.robot.setup.finger_joints.len()];
+        let q = self.robot.joint_vector(&self.q_observe, &open);
+        let surfaces = LinkSurfaces {
+            pad_friction: s.gripper.pad_friction,
+            body_friction: s.gripper.body_friction,
+            grip_force_n: s.gripper.grip_force_n,
+        };
+        let links = robot_link_specs(&self.robot, self.world_from_base, &q, &surfaces)?;
+        Ok(build_scene(&s.physics, &s.table, &objects, s.placement.drop_height_m, &links))
     }
 }

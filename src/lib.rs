@@ -37,3 +37,6 @@ pub mod judge;
 pub mod report;
 
 pub mod cli;
+pub mod commands;
+pub mod harness;
+pub mod trial;

@@ -1,31 +1,214 @@
-//! `graspbench run`: the trials of a scenario (with `--dry-run`, their plan).
+//! `graspbench run`: runs the trials of a scenario in parallel, appending each finished trial
+//! to `trials.jsonl`, resuming a folder that holds finished trials, and writing the summary,
+//! the Table-4-style report and the plot. With `--dry-run`, prints the trial plan.
 
-use anyhow::bail;
+use std::collections::BTreeSet;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::cli::RunArgs;
+use crate::error::InputError;
 use crate::harness::Harness;
+use crate::judge::{Evidence, FailureKind};
+use crate::report::jsonl::{JsonlWriter, read_records};
+use crate::report::summary::table_markdown;
+use crate::report::svg::success_svg;
+use crate::report::{RunInfo, TrialRecord, summarize};
 use crate::scenario::select_trials;
+use crate::trial::{GraspSource, Grounding, NoObserver, Perception, run_trial};
+
+/// What identifies a run, kept in `run.json` so that a resumed folder holds one run only.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RunIdentity {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The seed in force.
+    pub seed: u64,
+    /// The grounding.
+    pub grounding: String,
+    /// The grasp detector.
+    pub grasps: String,
+}
 
 /// Runs the command.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let harness = Harness::load(&args.scenario, args.selection.seed)?;
     let shard = super::resolve_shard(args.selection.shard.as_deref())?;
     let selected = select_trials(&harness.plans, args.selection.trials, shard);
-    if !args.dry_run {
-        bail!("trial execution is not built yet: use --dry-run to print the plan");
+    if args.dry_run {
+        return print_plan(&harness, &selected, args.json);
     }
-    if args.json {
-        for &i in &selected {
-            println!("{}", serde_json::to_string(&harness.plans[i])?);
+    if args.grounding == Grounding::Learned {
+        bail!("--grounding learned needs the vision-language model (issue 7), not built yet: use --grounding oracle");
+    }
+    if args.grasps != GraspSource::Oracle {
+        bail!("--grasps {} is not built yet (issues 6 and 8): use --grasps oracle", args.grasps.name());
+    }
+    let perception = Perception { grounding: args.grounding, grasps: args.grasps };
+    let s = &harness.scenario.scenario;
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("results/runs").join(format!("{}-{}-{}", s.name, args.grounding.name(), args.grasps.name()))
+    });
+    let identity = RunIdentity {
+        scenario: s.name.clone(),
+        seed: harness.seed,
+        grounding: args.grounding.name().into(),
+        grasps: args.grasps.name().into(),
+    };
+    prepare_folder(&out, &identity)?;
+    let trials_path = out.join("trials.jsonl");
+    let (done, torn) = read_records::<TrialRecord>(&trials_path)?;
+    let finished: BTreeSet<usize> = done.iter().map(|r| r.index).collect();
+    let todo: Vec<usize> = selected.iter().copied().filter(|i| !finished.contains(i)).collect();
+    if !finished.is_empty() {
+        eprintln!("resuming {}: {} trials already finished, {} to run", out.display(), finished.len(), todo.len());
+    }
+    let writer = Mutex::new(JsonlWriter::open(&trials_path, torn).with_context(|| trials_path.display().to_string())?);
+    let start = Instant::now();
+    let progress = Progress::new(todo.len(), done.iter().filter(|r| selected.contains(&r.index)).count());
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.jobs.unwrap_or(0)).build()?;
+    let results: Vec<std::io::Result<()>> = pool.install(|| {
+        todo.par_iter()
+            .map(|&i| {
+                let record = run_guarded(&harness, i, perception);
+                progress.finished(&record);
+                writer.lock().expect("writer lock").append(&record)
+            })
+            .collect()
+    });
+    progress.done();
+    for r in results {
+        r.with_context(|| format!("writing {}", trials_path.display()))?;
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+
+    let (all, _) = read_records::<TrialRecord>(&trials_path)?;
+    let wanted: BTreeSet<usize> = selected.iter().copied().collect();
+    let mut records: Vec<TrialRecord> = all.into_iter().filter(|r| wanted.contains(&r.index)).collect();
+    records.sort_by_key(|r| r.index);
+    let info = RunInfo {
+        scenario: s.name.clone(),
+        seed: harness.seed,
+        grounding: identity.grounding.clone(),
+        grasps: identity.grasps.clone(),
+        groups: s.trials.groups.iter().map(|g| (g.display_name().to_string(), g.target.clone())).collect(),
+        wall_s,
+    };
+    let summary = summarize(&info, &records);
+    let markdown = table_markdown(&summary);
+    write(&out.join("summary.json"), &serde_json::to_string_pretty(&summary)?)?;
+    write(&out.join("report.md"), &failures_appendix(&markdown, &records))?;
+    write(&out.join("success.svg"), &success_svg(&summary))?;
+    println!("{markdown}");
+    println!("wrote {} ({:.1} s)", out.display(), wall_s);
+    Ok(())
+}
+
+/// Runs one trial; a panic inside it becomes an `error` record and the batch goes on.
+fn run_guarded(harness: &Harness, index: usize, perception: Perception) -> TrialRecord {
+    let plan = &harness.plans[index];
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_trial(harness, plan, perception, &mut NoObserver)
+    }));
+    result.unwrap_or_else(|panic| {
+        let message = panic
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "unknown panic".into());
+        TrialRecord {
+            index: plan.index,
+            group: plan.group.clone(),
+            trial_in_group: plan.trial_in_group,
+            target: plan.target.clone(),
+            distractors: plan.distractors.clone(),
+            instruction: plan.instruction.clone(),
+            seed: plan.seed,
+            grounding: perception.grounding.name().into(),
+            grasps: perception.grasps.name().into(),
+            success: false,
+            failure: Some(FailureKind::Error),
+            evidence: Evidence { detail: Some(format!("panic: {message}")), ..Default::default() },
+            candidates: 0,
+            chosen_grasp: None,
+            phases: Vec::new(),
+            timings_ms: Default::default(),
+        }
+    })
+}
+
+/// Creates the output folder or checks that it holds the same run.
+fn prepare_folder(out: &Path, identity: &RunIdentity) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join("run.json");
+    if path.exists() {
+        let text = std::fs::read_to_string(&path).with_context(|| path.display().to_string())?;
+        let existing: RunIdentity =
+            serde_json::from_str(&text).map_err(|e| InputError::new(&path, "", format!("not a run identity: {e}")))?;
+        if &existing != identity {
+            return Err(InputError::new(
+                &path,
+                "",
+                format!("the folder holds another run ({existing:?}); this one is {identity:?}: use another --out"),
+            )
+            .into());
+        }
+        return Ok(());
+    }
+    write(&path, &serde_json::to_string_pretty(identity)?)
+}
+
+fn write(path: &Path, text: &str) -> anyhow::Result<()> {
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// The report with every failed trial listed with its kind and numbers.
+fn failures_appendix(markdown: &str, records: &[TrialRecord]) -> String {
+    let mut s = markdown.to_string();
+    let failed: Vec<&TrialRecord> = records.iter().filter(|r| !r.success).collect();
+    if failed.is_empty() {
+        return s;
+    }
+    s.push_str(
+        "\n## Failed trials\n\n| trial | group | kind | phase | lift (m) | detail |\n|---:|---|---|---|---:|---|\n",
+    );
+    for r in failed {
+        let e = &r.evidence;
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} |\n",
+            r.index,
+            r.group,
+            r.failure.map(|f| f.name()).unwrap_or("?"),
+            e.phase.as_deref().unwrap_or(""),
+            e.final_height_m.map(|h| format!("{h:.3}")).unwrap_or_default(),
+            e.detail.as_deref().or(e.first_struck.as_deref()).unwrap_or("").replace('|', "/")
+        ));
+    }
+    s
+}
+
+fn print_plan(harness: &Harness, selected: &[usize], json: bool) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    if json {
+        for &i in selected {
+            writeln!(out, "{}", serde_json::to_string(&harness.plans[i])?)?;
         }
         return Ok(());
     }
     let s = &harness.scenario.scenario;
-    println!("{}: {} of {} trials, seed {}", s.name, selected.len(), harness.plans.len(), harness.seed);
-    println!("{:>5}  {:<8} {:<9} {:<30} {:>20}  instruction", "trial", "group", "target", "distractors", "seed");
-    for &i in &selected {
+    writeln!(out, "{}: {} of {} trials, seed {}", s.name, selected.len(), harness.plans.len(), harness.seed)?;
+    writeln!(out, "{:>5}  {:<8} {:<9} {:<30} {:>20}  instruction", "trial", "group", "target", "distractors", "seed")?;
+    for &i in selected {
         let p = &harness.plans[i];
-        println!(
+        writeln!(
+            out,
             "{:>5}  {:<8} {:<9} {:<30} {:>20}  {}",
             p.index,
             p.group,
@@ -33,7 +216,57 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             p.distractors.join(","),
             p.seed,
             p.instruction
-        );
+        )?;
     }
     Ok(())
+}
+
+/// Progress: a bar on a terminal, plain lines otherwise.
+struct Progress {
+    bar: Option<ProgressBar>,
+    state: Mutex<(usize, usize, usize)>,
+    total: usize,
+}
+
+impl Progress {
+    fn new(todo: usize, already: usize) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = ProgressBar::new(todo as u64);
+            bar.set_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} trials  {msg}  {per_sec}  ETA {eta}")
+                    .expect("valid template"),
+            );
+            bar
+        });
+        Self { bar, state: Mutex::new((0, 0, already)), total: todo }
+    }
+
+    fn finished(&self, r: &TrialRecord) {
+        let mut st = self.state.lock().expect("progress lock");
+        st.0 += 1;
+        if r.success {
+            st.1 += 1;
+        }
+        let msg = format!("{} successes ({:.0} %)", st.1, 100.0 * st.1 as f64 / st.0 as f64);
+        match &self.bar {
+            Some(bar) => {
+                bar.set_message(msg);
+                bar.inc(1);
+            }
+            None => eprintln!(
+                "trial {:>4} {:<8} {:<13} [{}/{}] {msg}",
+                r.index,
+                r.group,
+                r.failure.map(|f| f.name()).unwrap_or("success"),
+                st.0,
+                self.total
+            ),
+        }
+    }
+
+    fn done(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
 }

@@ -14,12 +14,20 @@ pub fn resolve_shard(spec: Option<&str>) -> anyhow::Result<Option<(usize, usize)
 fn resolve_with(spec: Option<&str>, env: &dyn Fn(&str) -> Option<String>) -> anyhow::Result<Option<(usize, usize)>> {
     let Some(spec) = spec else { return Ok(None) };
     if spec == "auto" {
-        let pairs = [("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"), ("JOB_COMPLETION_INDEX", "GRASPBENCH_SHARD_COUNT")];
+        let pairs =
+            [("SLURM_ARRAY_TASK_ID", "SLURM_ARRAY_TASK_COUNT"), ("JOB_COMPLETION_INDEX", "GRASPBENCH_SHARD_COUNT")];
         for (index_var, count_var) in pairs {
             if let Some(index) = env(index_var) {
-                let count = env(count_var).ok_or_else(|| anyhow!("--shard auto: {index_var} is set but {count_var} is not"))?;
-                let i: usize = index.trim().parse().with_context(|| format!("--shard auto: {index_var}={index} is not an index"))?;
-                let n: usize = count.trim().parse().with_context(|| format!("--shard auto: {count_var}={count} is not a count"))?;
+                let count =
+                    env(count_var).ok_or_else(|| anyhow!("--shard auto: {index_var} is set but {count_var} is not"))?;
+                let i: usize = index
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("--shard auto: {index_var}={index} is not an index"))?;
+                let n: usize = count
+                    .trim()
+                    .parse()
+                    .with_context(|| format!("--shard auto: {count_var}={count} is not a count"))?;
                 return check(i, n).map(Some);
             }
         }

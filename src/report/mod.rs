@@ -4,6 +4,7 @@ pub mod jsonl;
 pub mod record;
 pub mod stats;
 pub mod summary;
+pub mod svg;
 
 pub use record::{PhaseRecord, TrialRecord};
 pub use summary::{RunInfo, Summary, summarize};

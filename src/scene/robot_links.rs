@@ -107,7 +107,7 @@ pub fn robot_link_specs(
 
 /// The Rapier shape of a URDF geometry, and its pose in the URDF shape frame (Rapier's
 /// cylinders lie along y, URDF's along z).
-fn shared_shape(geometry: &Geometry) -> Result<(Pose3, SharedShape), String> {
+pub fn shared_shape(geometry: &Geometry) -> Result<(Pose3, SharedShape), String> {
     let along_z = Pose3::from_rotation(Quat::from_rotation_x(std::f32::consts::FRAC_PI_2));
     Ok(match geometry {
         Geometry::Box { size_m } => {

@@ -1,0 +1,22 @@
+//! `graspbench assets [--check]`: writes the object meshes the catalogue generates, or checks
+//! that the committed files are exactly what the code generates.
+
+use crate::assets::{check, write_all};
+use crate::cli::AssetsArgs;
+
+/// Runs the command.
+pub fn run(args: &AssetsArgs) -> anyhow::Result<()> {
+    if args.check {
+        let report = check(&args.catalog)?.into_result()?;
+        println!("{report}");
+    } else {
+        let written = write_all(&args.catalog)?;
+        if written.is_empty() {
+            println!("all generated asset files were already up to date");
+        }
+        for p in written {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}

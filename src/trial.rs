@@ -1,0 +1,224 @@
+//! One trial, reading as the data flow: build and settle the scene, perceive, select a
+//! reachable grasp, execute it, judge.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::execution::{ArmDriver, execute, plan_grasp};
+use crate::harness::Harness;
+use crate::judge::{Evidence, FailureKind, Verdict};
+use crate::perception::grasp::Grasp;
+use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
+use crate::report::{PhaseRecord, TrialRecord};
+use crate::rng::{Stream, trial_rng};
+use crate::scenario::TrialPlan;
+use crate::scene::{Scene, settle};
+
+/// Where the target's mask comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Grounding {
+    /// The paper's vision-language model on the rendered RGB image.
+    Learned,
+    /// The ground-truth mask of the target.
+    Oracle,
+}
+
+/// Where grasp candidates come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspSource {
+    /// The paper's grasp model on the observed point cloud.
+    Learned,
+    /// A classical antipodal sampler on the observed point cloud.
+    Analytic,
+    /// Force-closure grasps on the target's true mesh.
+    Oracle,
+}
+
+impl Grounding {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Grounding::Learned => "learned",
+            Grounding::Oracle => "oracle",
+        }
+    }
+}
+
+impl GraspSource {
+    /// The name used in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            GraspSource::Learned => "learned",
+            GraspSource::Analytic => "analytic",
+            GraspSource::Oracle => "oracle",
+        }
+    }
+}
+
+/// The perception a run uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Perception {
+    /// Grounding.
+    pub grounding: Grounding,
+    /// Grasp detection.
+    pub grasps: GraspSource,
+}
+
+/// Observes a trial as it runs (for traces): the settled scene, the candidate grasps and the
+/// chosen one, every physics step of the execution, and the record.
+pub trait TrialObserver {
+    /// After settling, before anything moves.
+    fn settled(&mut self, _scene: &Scene, _driver: &ArmDriver) {}
+    /// The candidates on the target and the index of the one executed.
+    fn grasps(&mut self, _candidates: &[Grasp], _chosen: Option<usize>) {}
+    /// After every physics step of the execution.
+    fn step(&mut self, _scene: &Scene, _driver: &ArmDriver, _phase: &str) {}
+}
+
+/// An observer that records nothing.
+pub struct NoObserver;
+
+impl TrialObserver for NoObserver {}
+
+/// Runs one trial and records it. Errors inside the trial become an `error` outcome.
+pub fn run_trial(
+    harness: &Harness,
+    plan: &TrialPlan,
+    perception: Perception,
+    observer: &mut dyn TrialObserver,
+) -> TrialRecord {
+    let start = Instant::now();
+    let mut timings = BTreeMap::new();
+    let mut record = TrialRecord {
+        index: plan.index,
+        group: plan.group.clone(),
+        trial_in_group: plan.trial_in_group,
+        target: plan.target.clone(),
+        distractors: plan.distractors.clone(),
+        instruction: plan.instruction.clone(),
+        seed: plan.seed,
+        grounding: perception.grounding.name().into(),
+        grasps: perception.grasps.name().into(),
+        success: false,
+        failure: None,
+        evidence: Evidence::default(),
+        candidates: 0,
+        chosen_grasp: None,
+        phases: Vec::new(),
+        timings_ms: BTreeMap::new(),
+    };
+    let verdict = trial_body(harness, plan, perception, observer, &mut record, &mut timings);
+    record.success = verdict.success;
+    record.failure = verdict.failure;
+    record.evidence = verdict.evidence;
+    timings.insert("total".into(), ms(start));
+    record.timings_ms = timings;
+    record
+}
+
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
+}
+
+fn error(detail: String) -> Verdict {
+    Verdict::failure(FailureKind::Error, Evidence { detail: Some(detail), ..Default::default() })
+}
+
+fn trial_body(
+    harness: &Harness,
+    plan: &TrialPlan,
+    perception: Perception,
+    observer: &mut dyn TrialObserver,
+    record: &mut TrialRecord,
+    timings: &mut BTreeMap<String, f64>,
+) -> Verdict {
+    let s = &harness.scenario.scenario;
+    let t = Instant::now();
+    let mut scene = match harness.build_scene(plan) {
+        Ok(scene) => scene,
+        Err(e) => return error(e.to_string()),
+    };
+    let report = settle(&mut scene, s.placement.settle_max_s, &s.placement);
+    timings.insert("settle".into(), ms(t));
+    record.phases.push(PhaseRecord { name: "settle".into(), start_s: 0.0, end_s: scene.time_s });
+    if !report.ok() {
+        return error(format!("the scene did not settle: {}", report.problems()));
+    }
+    let mut driver = ArmDriver::new(&harness.robot, &scene, harness.world_from_base, harness.q_observe);
+    observer.settled(&scene, &driver);
+
+    // Grounding: which object the instruction means.
+    let target = match perception.grounding {
+        Grounding::Oracle => scene.object_index(&plan.target).expect("the plan's target is in the scene"),
+        Grounding::Learned => {
+            return error("grounding `learned` needs the vision-language model (issue 7), not built yet".into());
+        }
+    };
+
+    // Grasp detection on the target.
+    let t = Instant::now();
+    let candidates = match perception.grasps {
+        GraspSource::Oracle => {
+            let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
+            let params = OracleParams {
+                pregrasp_m: s.motion.pregrasp_m,
+                max_tilt_deg: s.motion.max_approach_tilt_deg,
+                ..Default::default()
+            };
+            oracle_grasps(&scene, target, &harness.gripper, &params, &mut rng)
+        }
+        other => {
+            return error(format!("grasps `{}` are not built yet (issues 6 and 8)", other.name()));
+        }
+    };
+    timings.insert("grasps".into(), ms(t));
+    record.candidates = candidates.len();
+    if candidates.is_empty() {
+        observer.grasps(&candidates, None);
+        return Verdict::failure(FailureKind::NoGrasp, Evidence { phase: Some("grasps".into()), ..Default::default() });
+    }
+
+    // Selection: the best candidate the arm can reach.
+    let t = Instant::now();
+    let velocity_scale = s.robot.velocity_scale as f64;
+    let mut first_failure = None;
+    let mut chosen = None;
+    for (i, g) in candidates.iter().enumerate() {
+        match plan_grasp(&driver, g, &s.motion, velocity_scale) {
+            Ok(p) => {
+                chosen = Some((i, p));
+                break;
+            }
+            Err(e) => {
+                first_failure.get_or_insert(e);
+            }
+        }
+    }
+    timings.insert("selection".into(), ms(t));
+    observer.grasps(&candidates, chosen.as_ref().map(|(i, _)| *i));
+    let Some((_, planned)) = chosen else {
+        let e = first_failure.expect("candidates were tried");
+        return Verdict::failure(
+            FailureKind::Unreachable,
+            Evidence {
+                phase: Some(e.motion.into()),
+                detail: Some(format!("none of {} grasps is reachable; the best: {}", candidates.len(), e.reason)),
+                ..Default::default()
+            },
+        );
+    };
+    record.chosen_grasp = Some(planned.grasp);
+
+    // Execution and judgement.
+    let t = Instant::now();
+    let mut on_step = |scene: &Scene, driver: &ArmDriver, phase: &str| observer.step(scene, driver, phase);
+    let execution =
+        execute(&mut scene, &mut driver, target, &planned, &s.gripper, &s.motion, velocity_scale, &mut on_step);
+    timings.insert("execution".into(), ms(t));
+    record.phases.extend(execution.phases);
+    execution.verdict
+}
