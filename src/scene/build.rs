@@ -106,6 +106,11 @@ pub fn integration_parameters(physics: &Physics) -> IntegrationParameters {
     // measured here, a 32-sided convex can resting on the table then never comes to rest
     // (speeds up to 0.17 m/s, 13 mm drift in 2 s), and with it off it sleeps within 1 s.
     p.contact_recycling = false;
+    // One Coulomb friction constraint per contact point. Rapier's default ("simplified": one
+    // per four contacts plus a twist constraint) lets objects pinched at one point per pad
+    // creep out of the grip: measured on paper-table4 with oracle grasps, 110/120 lifted and
+    // held with it against 118/120 with Coulomb friction.
+    p.friction_model = FrictionModel::Coulomb;
     p
 }
 
