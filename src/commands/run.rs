@@ -177,18 +177,23 @@ fn failures_appendix(markdown: &str, records: &[TrialRecord]) -> String {
         return s;
     }
     s.push_str(
-        "\n## Failed trials\n\n| trial | group | kind | phase | lift (m) | detail |\n|---:|---|---|---|---:|---|\n",
+        "\n## Failed trials\n\n| trial | group | kind | phase | lift (m) | after hold (m) | width (m) | pad forces (N) | struck | detail |\n|---:|---|---|---|---:|---:|---:|---|---|---|\n",
     );
+    let num = |v: Option<f32>| v.map(|h| format!("{h:.3}")).unwrap_or_default();
     for r in failed {
         let e = &r.evidence;
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.index,
             r.group,
             r.failure.map(|f| f.name()).unwrap_or("?"),
             e.phase.as_deref().unwrap_or(""),
-            e.final_height_m.map(|h| format!("{h:.3}")).unwrap_or_default(),
-            e.detail.as_deref().or(e.first_struck.as_deref()).unwrap_or("").replace('|', "/")
+            num(e.lift_height_m),
+            num(e.final_height_m),
+            num(e.width_after_close_m),
+            e.pad_forces_n.map(|[a, b]| format!("{a:.0}, {b:.0}")).unwrap_or_default(),
+            e.first_struck.as_deref().unwrap_or(""),
+            e.detail.as_deref().unwrap_or("").replace('|', "/")
         ));
     }
     s
