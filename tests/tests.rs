@@ -4,5 +4,7 @@
 //! also be built and run as a test binary of its own.
 
 mod assets;
+mod cli;
 mod execution;
 mod robot;
+mod scenario;

@@ -1,0 +1,207 @@
+//! The command line as other tools call it: exit codes, the plan, runs, resumption, bad input.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use graspbench::report::TrialRecord;
+
+/// The graspbench binary, run from the repository root.
+pub fn graspbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the binary runs")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A scenario file written into a temporary folder, with paths pointing back at the repo.
+pub fn scenario_in(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = text
+        .replace("@CATALOG@", &root.join("assets/objects/catalog.toml").display().to_string())
+        .replace("@ROBOT@", &root.join("assets/robots/kr5_ag95.toml").display().to_string());
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+const SMALL: &str = r#"
+name = "small"
+seed = 3
+catalog = "@CATALOG@"
+[robot]
+setup = "@ROBOT@"
+[objects]
+set = ["apple", "cola_can", "banana"]
+[trials]
+distractors = 1
+groups = [{ target = "apple", trials = 2 }, { target = "banana", trials = 1 }]
+"#;
+
+#[test]
+fn help_lists_the_commands() {
+    let o = graspbench(&["--help"]);
+    assert!(o.status.success());
+    for c in ["assets", "run", "settle"] {
+        assert!(stdout(&o).contains(c), "{}", stdout(&o));
+    }
+}
+
+#[test]
+fn committed_assets_are_what_the_code_generates() {
+    let o = graspbench(&["assets", "--check"]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+}
+
+#[test]
+fn paper_plan_has_120_trials_with_every_triple_twice() {
+    let o = graspbench(&["run", "scenarios/paper-table4.toml", "--dry-run", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plans: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(plans.len(), 120);
+    let mut per_target: BTreeMap<String, BTreeMap<Vec<String>, usize>> = BTreeMap::new();
+    let mut order = Vec::new();
+    for p in &plans {
+        let target = p["target"].as_str().unwrap().to_string();
+        let mut d: Vec<String> =
+            p["distractors"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().into()).collect();
+        assert_eq!(d.len(), 3);
+        assert!(!d.contains(&target));
+        d.sort();
+        *per_target.entry(target.clone()).or_default().entry(d).or_default() += 1;
+        if order.last() != Some(&target) {
+            order.push(target);
+        }
+        assert_eq!(p["placements"].as_array().unwrap().len(), 4);
+    }
+    assert_eq!(order, ["apple", "cup", "orange", "cola_can", "banana", "mouse"]);
+    for (target, triples) in &per_target {
+        assert_eq!(triples.len(), 10, "{target}: all C(5,3) triples");
+        assert!(triples.values().all(|&n| n == 2), "{target}: each triple twice: {triples:?}");
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_plan_and_another_seed_another_placement() {
+    let a = graspbench(&["run", "scenarios/paper-table4.toml", "--dry-run", "--json"]);
+    let b = graspbench(&["run", "scenarios/paper-table4.toml", "--dry-run", "--json"]);
+    let c = graspbench(&["run", "scenarios/paper-table4.toml", "--dry-run", "--json", "--seed", "5"]);
+    assert_eq!(stdout(&a), stdout(&b));
+    let first = |o: &Output| -> serde_json::Value { serde_json::from_str(stdout(o).lines().next().unwrap()).unwrap() };
+    let (pa, pc) = (first(&a), first(&c));
+    assert_eq!(pa["target"], pc["target"], "the structure does not depend on the seed");
+    assert_eq!(pa["distractors"], pc["distractors"]);
+    assert_ne!(pa["placements"], pc["placements"]);
+}
+
+fn records(dir: &Path) -> Vec<TrialRecord> {
+    let text = std::fs::read_to_string(dir.join("trials.jsonl")).unwrap();
+    let mut r: Vec<TrialRecord> =
+        text.lines().map(|l| serde_json::from_str::<TrialRecord>(l).unwrap().without_timings()).collect();
+    r.sort_by_key(|r| r.index);
+    r
+}
+
+#[test]
+fn trials_do_not_depend_on_jobs_and_a_rerun_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (one, two) = (tmp.path().join("one"), tmp.path().join("two"));
+    let run = |out: &Path, jobs: &str, trials: Option<&str>| {
+        let mut args =
+            vec!["run", "scenarios/smoke.toml", "--grounding", "oracle", "--grasps", "oracle", "--jobs", jobs, "--out"];
+        args.push(out.to_str().unwrap());
+        if let Some(n) = trials {
+            args.extend(["--trials", n]);
+        }
+        let o = graspbench(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        o
+    };
+    run(&one, "1", None);
+    // Two jobs, first half then the rest: the second run resumes the first.
+    run(&two, "2", Some("2"));
+    assert_eq!(records(&two).len(), 2);
+    let o = run(&two, "2", None);
+    assert!(stderr(&o).contains("2 trials already finished"), "{}", stderr(&o));
+    assert_eq!(records(&one), records(&two));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(two.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["trials"], 4);
+    for key in [
+        "scenario",
+        "seed",
+        "grounding",
+        "grasps",
+        "successes",
+        "success_rate",
+        "wilson95",
+        "groups",
+        "failures",
+        "wall_s",
+        "version",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.json lacks {key}");
+    }
+    assert!(two.join("report.md").exists() && two.join("success.svg").exists());
+}
+
+fn expect_input_error(args: &[&str], file_part: &str, field_part: &str) {
+    let o = graspbench(args);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {}{}", stdout(&o), stderr(&o));
+    let err = stderr(&o);
+    assert!(err.contains(file_part), "names the file {file_part}: {err}");
+    assert!(err.contains(field_part), "names the field {field_part}: {err}");
+}
+
+#[test]
+fn bad_scenarios_exit_2_naming_file_and_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let unknown = scenario_in(d, "unknown.toml", &SMALL.replace("[objects]", "[objects]\ncolour = \"red\""));
+    expect_input_error(&["run", unknown.to_str().unwrap(), "--dry-run"], "unknown.toml", "objects");
+    let missing = scenario_in(d, "missing.toml", &SMALL.replace("\"banana\"]", "\"banana\", \"teapot\"]"));
+    expect_input_error(&["run", missing.to_str().unwrap(), "--dry-run"], "missing.toml", "objects.set[3]");
+    let target = scenario_in(d, "target.toml", &SMALL.replace("target = \"banana\"", "target = \"mouse\""));
+    expect_input_error(&["run", target.to_str().unwrap(), "--dry-run"], "target.toml", "trials.groups[1].target");
+    let friction = scenario_in(d, "friction.toml", &format!("{SMALL}\n[table]\nfriction = 1.5\n"));
+    expect_input_error(&["run", friction.to_str().unwrap(), "--dry-run"], "friction.toml", "table.friction");
+    expect_input_error(&["run", "no/such/scenario.toml", "--dry-run"], "no/such/scenario.toml", "");
+}
+
+#[test]
+fn a_negative_mass_in_the_catalogue_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let objects = tmp.path().join("objects");
+    std::fs::create_dir_all(&objects).unwrap();
+    let catalog = std::fs::read_to_string(root.join("assets/objects/catalog.toml")).unwrap();
+    let bad = catalog.replacen("mass_kg = 0.17", "mass_kg = -0.17", 1);
+    assert_ne!(bad, catalog, "the apple's mass line is in the catalogue");
+    std::fs::write(objects.join("catalog.toml"), bad).unwrap();
+    let text = SMALL.replace("@CATALOG@", &objects.join("catalog.toml").display().to_string());
+    let s = scenario_in(tmp.path(), "s.toml", &text);
+    expect_input_error(&["run", s.to_str().unwrap(), "--dry-run"], "catalog.toml", "mass_kg");
+}
+
+#[test]
+fn a_malformed_robot_file_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for f in ["kr5_ag95.toml", "ag95_gripper.urdf"] {
+        std::fs::copy(root.join("assets/robots").join(f), tmp.path().join(f)).unwrap();
+    }
+    let urdf = std::fs::read_to_string(root.join("assets/robots/kr5_arc.urdf")).unwrap();
+    std::fs::write(tmp.path().join("kr5_arc.urdf"), urdf.replacen("</robot>", "", 1)).unwrap();
+    let text = SMALL.replace("@ROBOT@", &tmp.path().join("kr5_ag95.toml").display().to_string());
+    let s = scenario_in(tmp.path(), "s.toml", &text);
+    expect_input_error(&["run", s.to_str().unwrap(), "--dry-run"], "kr5_arc.urdf", "xml");
+}
