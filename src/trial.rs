@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::execution::{ArmDriver, execute, plan_grasp};
+use crate::execution::{ArmDriver, ExecutionSettings, execute, plan_grasp};
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind, Verdict};
 use crate::perception::grasp::Grasp;
@@ -216,8 +216,8 @@ fn trial_body(
     // Execution and judgement.
     let t = Instant::now();
     let mut on_step = |scene: &Scene, driver: &ArmDriver, phase: &str| observer.step(scene, driver, phase);
-    let execution =
-        execute(&mut scene, &mut driver, target, &planned, &s.gripper, &s.motion, velocity_scale, &mut on_step);
+    let settings = ExecutionSettings { gripper: &s.gripper, motion: &s.motion, velocity_scale };
+    let execution = execute(&mut scene, &mut driver, target, &planned, settings, &mut on_step);
     timings.insert("execution".into(), ms(t));
     record.phases.extend(execution.phases);
     execution.verdict

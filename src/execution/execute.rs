@@ -176,6 +176,17 @@ impl Runner<'_, '_, '_, '_> {
     }
 }
 
+/// The scenario's settings an execution follows.
+#[derive(Clone, Copy, Debug)]
+pub struct ExecutionSettings<'a> {
+    /// The gripper's force and speed.
+    pub gripper: &'a GripperSpec,
+    /// The phases' distances and speeds.
+    pub motion: &'a Motion,
+    /// The fraction of the URDF joint speed limits the arm may use.
+    pub velocity_scale: f64,
+}
+
 /// Executes a planned grasp on object `target` of `scene`, from the arm's current
 /// configuration, and judges it.
 pub fn execute(
@@ -183,11 +194,10 @@ pub fn execute(
     driver: &mut ArmDriver,
     target: usize,
     planned: &PlannedGrasp,
-    gripper_spec: &GripperSpec,
-    motion: &Motion,
-    velocity_scale: f64,
+    settings: ExecutionSettings,
     observer: &mut StepObserver,
 ) -> Execution {
+    let ExecutionSettings { gripper: gripper_spec, motion, velocity_scale } = settings;
     let Some(gripper) = Gripper::new(scene, gripper_spec.grip_force_n, gripper_spec.close_speed_m_s) else {
         return Execution {
             verdict: Verdict::failure(

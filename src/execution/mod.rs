@@ -8,5 +8,5 @@ pub mod gripper;
 pub mod observe;
 
 pub use driver::ArmDriver;
-pub use execute::{Execution, PlannedGrasp, Unreachable, execute, plan_grasp};
+pub use execute::{Execution, ExecutionSettings, PlannedGrasp, Unreachable, execute, plan_grasp};
 pub use gripper::Gripper;

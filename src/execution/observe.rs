@@ -1,11 +1,13 @@
 //! The observation pose: the arm configuration that puts the eye-in-hand camera where the
 //! scenario says, looking at the scene.
 
+use std::f64::consts::FRAC_PI_2;
+
 use crate::math::{DPose3, Mat3, Pose3, Quat, Vec3, to_f64};
 use crate::robot::{ArmJoints, IkError, Robot};
 
 /// A comfortable starting configuration to pick IK solutions near: elbow up, wrist down.
-pub const HOME_RAD: ArmJoints = [0.0, -1.5708, 1.5708, 0.0, 1.5708, 0.0];
+pub const HOME_RAD: ArmJoints = [0.0, -FRAC_PI_2, FRAC_PI_2, 0.0, FRAC_PI_2, 0.0];
 
 /// The world pose of a camera at `position` whose optical axis (z) points at `look_at`, with
 /// the image's down direction (y) towards the robot (`towards_robot`, a world direction).

@@ -571,13 +571,13 @@ impl LoadedScenario {
                 return err("placement.region_size_m", "the placement region reaches beyond the table".into());
             }
         }
-        if !(p.min_gap_m >= 0.0) {
+        if p.min_gap_m.is_nan() || p.min_gap_m < 0.0 {
             return err("placement.min_gap_m", format!("expected a gap >= 0, got {}", p.min_gap_m));
         }
         if !(p.drop_height_m >= 0.0 && p.drop_height_m <= 0.5) {
             return err("placement.drop_height_m", format!("expected 0..=0.5 m, got {}", p.drop_height_m));
         }
-        if !(p.settle_max_s > 0.0) {
+        if !positive(p.settle_max_s) {
             return err("placement.settle_max_s", format!("expected a positive time, got {}", p.settle_max_s));
         }
         if s.trials.groups.is_empty() {
@@ -635,10 +635,10 @@ impl LoadedScenario {
         if ph.solver_iterations == 0 {
             return err("physics.solver_iterations", "expected at least 1".into());
         }
-        if !(ph.contact_natural_frequency_hz > 0.0) {
+        if !positive(ph.contact_natural_frequency_hz) {
             return err("physics.contact_natural_frequency_hz", "expected a positive frequency".into());
         }
-        if !(ph.gravity_m_s2 > 0.0) {
+        if !positive(ph.gravity_m_s2) {
             return err("physics.gravity_m_s2", "expected a positive gravity".into());
         }
         let g = &s.gripper;
@@ -689,4 +689,9 @@ impl LoadedScenario {
             None => self.scenario.objects.set.iter().filter(|o| **o != group.target).cloned().collect(),
         }
     }
+}
+
+/// Whether `x` is a finite number above zero (false for NaN).
+fn positive(x: f32) -> bool {
+    x.is_finite() && x > 0.0
 }

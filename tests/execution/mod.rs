@@ -5,7 +5,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use graspbench::execution::observe::{camera_look_at, observation_configuration};
-use graspbench::execution::{ArmDriver, Execution, execute, plan_grasp};
+use graspbench::execution::{ArmDriver, Execution, ExecutionSettings, execute, plan_grasp};
 use graspbench::geometry::{Material, TriMesh};
 use graspbench::judge::FailureKind;
 use graspbench::math::{Pose3, Vec3};
@@ -81,7 +81,8 @@ fn run(
     let motion = Motion::default();
     let mut driver = ArmDriver::new(robot, scene, base(), q_obs);
     let planned = plan_grasp(&driver, grasp, &motion, 0.5).expect("grasp reachable");
-    execute(scene, &mut driver, target, &planned, gripper, &motion, 0.5, &mut |_, _, _| {})
+    let settings = ExecutionSettings { gripper, motion: &motion, velocity_scale: 0.5 };
+    execute(scene, &mut driver, target, &planned, settings, &mut |_, _, _| {})
 }
 
 #[test]
