@@ -30,6 +30,37 @@ pub enum Command {
     Run(RunArgs),
     /// Drop and settle the scenes of a scenario, checking every object comes to rest.
     Settle(SettleArgs),
+    /// Join the folders of the shards of one run into the folder a single run would write.
+    Merge(MergeArgs),
+    /// Fail (exit 1) when a run's success rate is significantly below a baseline's.
+    Gate(GateArgs),
+}
+
+/// Arguments of `graspbench merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard folders.
+    #[arg(required = true)]
+    pub dirs: Vec<PathBuf>,
+    /// The folder to write.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Arguments of `graspbench gate`.
+#[derive(Debug, Args)]
+pub struct GateArgs {
+    /// The candidate's summary.json.
+    pub summary: PathBuf,
+    /// The baseline's summary.json.
+    #[arg(long)]
+    pub baseline: PathBuf,
+    /// Also fail when the candidate's success rate is below this (0..=1).
+    #[arg(long)]
+    pub min_rate: Option<f64>,
+    /// Significance level of the one-sided test.
+    #[arg(long, default_value_t = 0.05)]
+    pub alpha: f64,
 }
 
 /// Arguments of `graspbench assets`.
@@ -108,6 +139,8 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Assets(args) => commands::assets::run(&args),
         Command::Run(args) => commands::run::run(&args),
         Command::Settle(args) => commands::settle::run(&args),
+        Command::Merge(args) => commands::merge::run(&args),
+        Command::Gate(args) => commands::gate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

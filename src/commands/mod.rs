@@ -2,6 +2,8 @@
 //! signals a failed check with [`crate::error::CheckFailed`].
 
 pub mod assets;
+pub mod gate;
+pub mod merge;
 pub mod run;
 pub mod settle;
 mod shard;

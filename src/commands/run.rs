@@ -11,31 +11,17 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use crate::cli::RunArgs;
 use crate::error::InputError;
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind};
 use crate::report::jsonl::{JsonlWriter, read_records};
+use crate::report::output::{RunIdentity, write_reports};
 use crate::report::summary::table_markdown;
-use crate::report::svg::success_svg;
-use crate::report::{RunInfo, TrialRecord, summarize};
+use crate::report::{RunInfo, TrialRecord};
 use crate::scenario::select_trials;
 use crate::trial::{GraspSource, Grounding, NoObserver, Perception, run_trial};
-
-/// What identifies a run, kept in `run.json` so that a resumed folder holds one run only.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct RunIdentity {
-    /// The scenario's name.
-    pub scenario: String,
-    /// The seed in force.
-    pub seed: u64,
-    /// The grounding.
-    pub grounding: String,
-    /// The grasp detector.
-    pub grasps: String,
-}
 
 /// Runs the command.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
@@ -101,12 +87,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         groups: s.trials.groups.iter().map(|g| (g.display_name().to_string(), g.target.clone())).collect(),
         wall_s,
     };
-    let summary = summarize(&info, &records);
-    let markdown = table_markdown(&summary);
-    write(&out.join("summary.json"), &serde_json::to_string_pretty(&summary)?)?;
-    write(&out.join("report.md"), &failures_appendix(&markdown, &records))?;
-    write(&out.join("success.svg"), &success_svg(&summary))?;
-    println!("{markdown}");
+    let summary =
+        write_reports(&out, &info, &records).with_context(|| format!("writing reports into {}", out.display()))?;
+    println!("{}", table_markdown(&summary));
     println!("wrote {} ({:.1} s)", out.display(), wall_s);
     Ok(())
 }
@@ -167,36 +150,6 @@ fn prepare_folder(out: &Path, identity: &RunIdentity) -> anyhow::Result<()> {
 
 fn write(path: &Path, text: &str) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
-}
-
-/// The report with every failed trial listed with its kind and numbers.
-fn failures_appendix(markdown: &str, records: &[TrialRecord]) -> String {
-    let mut s = markdown.to_string();
-    let failed: Vec<&TrialRecord> = records.iter().filter(|r| !r.success).collect();
-    if failed.is_empty() {
-        return s;
-    }
-    s.push_str(
-        "\n## Failed trials\n\n| trial | group | kind | phase | lift (m) | after hold (m) | width (m) | pad forces (N) | struck | detail |\n|---:|---|---|---|---:|---:|---:|---|---|---|\n",
-    );
-    let num = |v: Option<f32>| v.map(|h| format!("{h:.3}")).unwrap_or_default();
-    for r in failed {
-        let e = &r.evidence;
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            r.index,
-            r.group,
-            r.failure.map(|f| f.name()).unwrap_or("?"),
-            e.phase.as_deref().unwrap_or(""),
-            num(e.lift_height_m),
-            num(e.final_height_m),
-            num(e.width_after_close_m),
-            e.pad_forces_n.map(|[a, b]| format!("{a:.0}, {b:.0}")).unwrap_or_default(),
-            e.first_struck.as_deref().unwrap_or(""),
-            e.detail.as_deref().unwrap_or("").replace('|', "/")
-        ));
-    }
-    s
 }
 
 fn print_plan(harness: &Harness, selected: &[usize], json: bool) -> anyhow::Result<()> {

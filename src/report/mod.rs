@@ -1,6 +1,7 @@
 //! Reports: trial records, `trials.jsonl`, summaries, statistics.
 
 pub mod jsonl;
+pub mod output;
 pub mod record;
 pub mod stats;
 pub mod summary;

@@ -205,3 +205,93 @@ fn a_malformed_robot_file_exits_2() {
     let s = scenario_in(tmp.path(), "s.toml", &text);
     expect_input_error(&["run", s.to_str().unwrap(), "--dry-run"], "kr5_arc.urdf", "xml");
 }
+
+fn run_smoke(out: &Path, extra: &[&str]) {
+    let mut args = vec!["run", "scenarios/smoke.toml", "--grounding", "oracle", "--grasps", "oracle", "--out"];
+    args.push(out.to_str().unwrap());
+    args.extend_from_slice(extra);
+    let o = graspbench(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn three_shards_merge_into_the_single_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let single = tmp.path().join("single");
+    run_smoke(&single, &[]);
+    let shards: Vec<PathBuf> = (0..3).map(|i| tmp.path().join(format!("shard{i}"))).collect();
+    for (i, dir) in shards.iter().enumerate() {
+        run_smoke(dir, &["--shard", &format!("{i}/3")]);
+    }
+    let merged = tmp.path().join("merged");
+    let mut args = vec!["merge"];
+    args.extend(shards.iter().map(|p| p.to_str().unwrap()));
+    args.extend(["--out", merged.to_str().unwrap()]);
+    let o = graspbench(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(records(&single), records(&merged));
+    let read = |p: &Path| -> serde_json::Value {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p.join("summary.json")).unwrap()).unwrap();
+        for k in ["wall_s", "median_stage_ms"] {
+            v.as_object_mut().unwrap().remove(k);
+        }
+        v
+    };
+    assert_eq!(read(&single), read(&merged));
+}
+
+fn summary_file(dir: &Path, name: &str, successes: usize, trials: usize) -> PathBuf {
+    let base: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string("results/baselines/smoke-oracle-oracle.json").unwrap()).unwrap();
+    let mut v = base;
+    v["scenario"] = "paper-table4".into();
+    v["trials"] = trials.into();
+    v["successes"] = successes.into();
+    v["success_rate"] = (successes as f64 / trials as f64).into();
+    let path = dir.join(name);
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    path
+}
+
+#[test]
+fn the_gate_passes_equal_rates_and_fails_a_real_drop() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = summary_file(tmp.path(), "base.json", 114, 120);
+    let same = summary_file(tmp.path(), "same.json", 114, 120);
+    let worse = summary_file(tmp.path(), "worse.json", 96, 120);
+    let o = graspbench(&["gate", same.to_str().unwrap(), "--baseline", base.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let o = graspbench(&["gate", worse.to_str().unwrap(), "--baseline", base.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}{}", stdout(&o), stderr(&o));
+    assert!(stderr(&o).contains("significantly below"), "{}", stderr(&o));
+    let o = graspbench(&["gate", same.to_str().unwrap(), "--baseline", base.to_str().unwrap(), "--min-rate", "0.97"]);
+    assert_eq!(o.status.code(), Some(1), "a floor above the rate fails");
+}
+
+#[test]
+fn a_malformed_summary_exits_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = summary_file(tmp.path(), "base.json", 114, 120);
+    let bad = tmp.path().join("bad.json");
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(&base).unwrap().replace("\"successes\":114", "\"successes\":\"many\""),
+    )
+    .unwrap();
+    expect_input_error(&["gate", bad.to_str().unwrap(), "--baseline", base.to_str().unwrap()], "bad.json", "successes");
+}
+
+#[test]
+fn the_smoke_run_passes_the_gate_against_its_committed_baseline() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("smoke");
+    run_smoke(&out, &[]);
+    let o = graspbench(&[
+        "gate",
+        out.join("summary.json").to_str().unwrap(),
+        "--baseline",
+        "results/baselines/smoke-oracle-oracle.json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+}

@@ -1,0 +1,63 @@
+//! The files of a finished run: `summary.json`, `report.md` (the table and every failed
+//! trial with its numbers), `success.svg`, and the run's identity in `run.json`.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::record::TrialRecord;
+use super::summary::{RunInfo, Summary, summarize, table_markdown};
+use super::svg::success_svg;
+
+/// What identifies a run, kept in `run.json` so that a resumed folder holds one run only.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct RunIdentity {
+    /// The scenario's name.
+    pub scenario: String,
+    /// The seed in force.
+    pub seed: u64,
+    /// The grounding.
+    pub grounding: String,
+    /// The grasp detector.
+    pub grasps: String,
+}
+
+/// Summarises `records` and writes `summary.json`, `report.md` and `success.svg` into `out`.
+pub fn write_reports(out: &Path, info: &RunInfo, records: &[TrialRecord]) -> std::io::Result<Summary> {
+    let summary = summarize(info, records);
+    let markdown = table_markdown(&summary);
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary).map_err(std::io::Error::other)?)?;
+    std::fs::write(out.join("report.md"), failures_appendix(&markdown, records))?;
+    std::fs::write(out.join("success.svg"), success_svg(&summary))?;
+    Ok(summary)
+}
+
+/// The report with every failed trial listed with its kind and numbers.
+fn failures_appendix(markdown: &str, records: &[TrialRecord]) -> String {
+    let mut s = markdown.to_string();
+    let failed: Vec<&TrialRecord> = records.iter().filter(|r| !r.success).collect();
+    if failed.is_empty() {
+        return s;
+    }
+    s.push_str(
+        "\n## Failed trials\n\n| trial | group | kind | phase | lift (m) | after hold (m) | width (m) | pad forces (N) | struck | detail |\n|---:|---|---|---|---:|---:|---:|---|---|---|\n",
+    );
+    let num = |v: Option<f32>| v.map(|h| format!("{h:.3}")).unwrap_or_default();
+    for r in failed {
+        let e = &r.evidence;
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            r.index,
+            r.group,
+            r.failure.map(|f| f.name()).unwrap_or("?"),
+            e.phase.as_deref().unwrap_or(""),
+            num(e.lift_height_m),
+            num(e.final_height_m),
+            num(e.width_after_close_m),
+            e.pad_forces_n.map(|[a, b]| format!("{a:.0}, {b:.0}")).unwrap_or_default(),
+            e.first_struck.as_deref().unwrap_or(""),
+            e.detail.as_deref().unwrap_or("").replace('|', "/")
+        ));
+    }
+    s
+}
