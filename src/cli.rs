@@ -34,6 +34,29 @@ pub enum Command {
     Merge(MergeArgs),
     /// Fail (exit 1) when a run's success rate is significantly below a baseline's.
     Gate(GateArgs),
+    /// Time the harness: medians over repeated runs, with the peers' figures beside them.
+    Bench(BenchArgs),
+}
+
+/// What `graspbench bench` times.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchTarget {
+    /// 480 physics steps: the peer scene with and without the arm, a paper-table4 grasp.
+    Physics,
+}
+
+/// Arguments of `graspbench bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// What to time.
+    #[arg(value_enum)]
+    pub target: BenchTarget,
+    /// Timed runs per row (after warm-up runs).
+    #[arg(long, default_value_t = 21)]
+    pub runs: usize,
+    /// Print the rows as JSON instead of a Markdown table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `graspbench merge`.
@@ -141,6 +164,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Settle(args) => commands::settle::run(&args),
         Command::Merge(args) => commands::merge::run(&args),
         Command::Gate(args) => commands::gate::run(&args),
+        Command::Bench(args) => commands::bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -36,6 +36,7 @@ pub mod execution;
 pub mod judge;
 pub mod report;
 
+pub mod bench;
 pub mod cli;
 pub mod commands;
 pub mod harness;

@@ -2,6 +2,7 @@
 //! signals a failed check with [`crate::error::CheckFailed`].
 
 pub mod assets;
+pub mod bench;
 pub mod gate;
 pub mod merge;
 pub mod run;

@@ -1,0 +1,7 @@
+//! Benchmarks behind `graspbench bench`: medians over repeated runs, with the peers' figures
+//! measured on this kind of machine beside them.
+
+pub mod physics;
+pub mod row;
+
+pub use row::{BenchRow, markdown_table, time_runs};

@@ -1,0 +1,153 @@
+//! `graspbench bench physics`: median ms for 480 physics steps (2 s at 1/240 s) of
+//! (a) the peer scene of shared/peers/README.md, objects only and with the KR5 ramped to a
+//! pose over the table as the peers' iiwa is, and (b) a settled paper-table4 scene with the
+//! arm moving through a grasp.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use super::row::{BenchRow, time_runs};
+use crate::execution::observe::HOME_RAD;
+use crate::execution::{ArmDriver, ExecutionSettings, execute, plan_grasp};
+use crate::geometry::{Material, TriMesh};
+use crate::harness::Harness;
+use crate::math::{DPose3, DQuat, DVec3, Pose3, Quat, Vec3};
+use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
+use crate::rng::{Stream, trial_rng};
+use crate::robot::{ArmJoints, Robot};
+use crate::scenario::ObjectPlacement;
+use crate::scenario::spec::{Physics, Table};
+use crate::scene::{LinkSurfaces, ObjectAsset, Scene, build_scene, robot_link_specs, settle};
+
+/// Steps per timed run: 2 s at 1/240 s.
+pub const STEPS: usize = 480;
+
+fn peer_object(name: &str, mesh: TriMesh, mass_kg: f32) -> Arc<ObjectAsset> {
+    let z0 = mesh.aabb().min.z;
+    let mesh = mesh.transformed(&Pose3::from_translation(Vec3::new(0.0, 0.0, -z0)));
+    Arc::new(ObjectAsset {
+        name: name.into(),
+        collision_parts: vec![mesh.clone()],
+        visual: Arc::new(mesh),
+        material: Material::plain([0.5, 0.5, 0.5]),
+        mass_kg,
+        friction: 0.8,
+        restitution: 0.0,
+    })
+}
+
+/// The peer scene: a 1.0 x 0.8 m table, an apple and an orange (spheres), a can (cylinder)
+/// and a mouse (box) dropped from the peers' heights; with the KR5 (base at (-0.65, 0, 0)) at
+/// its home configuration when `robot` is given.
+pub fn peer_scene(robot: Option<&Robot>) -> Scene {
+    let table = Table { size_m: [1.0, 0.8, 0.05], friction: 0.8, ..Table::default() };
+    // (object, lowest point's drop, centre xy, yaw) from the peers' README.
+    let objects = [
+        (peer_object("apple", TriMesh::sphere(0.037, 24, 12), 0.15), 0.05, [-0.20, -0.15], 0.0),
+        (peer_object("orange", TriMesh::sphere(0.036, 24, 12), 0.13), 0.08, [0.15, -0.15], 0.0),
+        (peer_object("can", TriMesh::cylinder(0.033, 0.122, 32), 0.35), 0.10, [-0.15, 0.15], 0.0),
+        (
+            peer_object("mouse", TriMesh::cuboid(Vec3::new(0.115, 0.06, 0.038)), 0.09),
+            0.15,
+            [0.20, 0.15],
+            30f32.to_radians(),
+        ),
+    ];
+    let placed: Vec<_> = objects
+        .iter()
+        .map(|(a, _, xy, yaw)| (a.clone(), ObjectPlacement { object: a.name.clone(), position_m: *xy, yaw_rad: *yaw }))
+        .collect();
+    let links = match robot {
+        Some(robot) => {
+            let q = robot.joint_vector(&HOME_RAD, &[0.02, 0.02]);
+            let surfaces = LinkSurfaces { pad_friction: 0.9, body_friction: 0.5, grip_force_n: 60.0 };
+            robot_link_specs(robot, peer_base(), &q, &surfaces).expect("the robot's shapes convert")
+        }
+        None => Vec::new(),
+    };
+    let mut scene = build_scene(&Physics::default(), &table, &placed, 0.0, &links);
+    for (k, (_, drop, xy, yaw)) in objects.iter().enumerate() {
+        let body = &mut scene.world.bodies[scene.objects[k].body];
+        body.set_position(Pose3::from_parts(Vec3::new(xy[0], xy[1], *drop), Quat::from_rotation_z(*yaw)), true);
+    }
+    scene
+}
+
+fn peer_base() -> Pose3 {
+    Pose3::from_translation(Vec3::new(-0.65, 0.0, 0.0))
+}
+
+/// The arm configuration the peers ramp to: the flange at about (0.14, 0, 0.31) over the
+/// table, pointing down.
+pub fn peer_target(robot: &Robot) -> ArmJoints {
+    let base_from_world = DPose3::from(peer_base()).inverse();
+    let world_from_tool0 =
+        DPose3::from_parts(DVec3::new(0.14, 0.0, 0.31), DQuat::from_rotation_y(std::f64::consts::PI));
+    // tool0 sits at the flange, z out of it: pointing down is z along the world's -z.
+    let base_from_tool0 = base_from_world * world_from_tool0;
+    robot.solve_ik_nearest(&base_from_tool0, &HOME_RAD).expect("the peers' pose is reachable by the KR5")
+}
+
+/// 480 steps of the peer scene, the arm (if any) ramping by smoothstep from home to the
+/// target over the first 240 steps and holding, its target updated every step.
+fn run_peer(scene: &mut Scene, robot: Option<(&Robot, ArmJoints)>) {
+    let mut driver = robot.map(|(r, target)| (ArmDriver::new(r, scene, peer_base(), HOME_RAD), target));
+    for k in 0..STEPS {
+        if let Some((driver, target)) = &mut driver {
+            let tau = (k as f64 / 240.0).min(1.0);
+            let s = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau);
+            let q: ArmJoints = std::array::from_fn(|i| HOME_RAD[i] + (target[i] - HOME_RAD[i]) * s);
+            driver.command(scene, q);
+        }
+        scene.step();
+    }
+}
+
+/// The peer-scene rows: objects only, and with the KR5.
+pub fn bench_peer(robot: &Robot, warmup: usize, runs: usize) -> Vec<BenchRow> {
+    let target = peer_target(robot);
+    let objects = time_runs(warmup, runs, || peer_scene(None), |mut s| run_peer(&mut s, None));
+    let arm = time_runs(warmup, runs, || peer_scene(Some(robot)), |mut s| run_peer(&mut s, Some((robot, target))));
+    vec![
+        BenchRow::from_samples("peer scene: 480 steps, 4 objects", 0, 0, 0, objects),
+        BenchRow::from_samples("peer scene: 480 steps, 4 objects + KR5 ramped over the table", 0, 0, 0, arm),
+    ]
+}
+
+/// A settled paper-table4 scene (trial `index`) with the arm executing an oracle grasp from
+/// pregrasp to hold: milliseconds per 480 steps of the execution.
+pub fn bench_paper_grasp(harness: &Harness, index: usize, warmup: usize, runs: usize) -> BenchRow {
+    let s = &harness.scenario.scenario;
+    let plan = &harness.plans[index];
+    let prepared = || {
+        let mut scene = harness.build_scene(plan).expect("the scenario's scene builds");
+        settle(&mut scene, s.placement.settle_max_s, &s.placement);
+        let target = scene.object_index(&plan.target).expect("target in scene");
+        let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
+        let grasps = oracle_grasps(&scene, target, &harness.gripper, &OracleParams::default(), &mut rng);
+        let driver = ArmDriver::new(&harness.robot, &scene, harness.world_from_base, harness.q_observe);
+        let planned = grasps.iter().find_map(|g| plan_grasp(&driver, g, &s.motion, s.robot.velocity_scale as f64).ok());
+        (scene, target, planned.expect("a reachable oracle grasp"))
+    };
+    let settings =
+        ExecutionSettings { gripper: &s.gripper, motion: &s.motion, velocity_scale: s.robot.velocity_scale as f64 };
+    let per_480: Vec<f64> = (0..warmup + runs)
+        .map(|_| {
+            let (mut scene, target, planned) = prepared();
+            let mut driver = ArmDriver::new(&harness.robot, &scene, harness.world_from_base, harness.q_observe);
+            let steps0 = scene.steps;
+            let t = Instant::now();
+            execute(&mut scene, &mut driver, target, &planned, settings, &mut |_, _, _| {});
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            ms * STEPS as f64 / (scene.steps - steps0).max(1) as f64
+        })
+        .skip(warmup)
+        .collect();
+    BenchRow::from_samples(
+        format!("paper-table4 trial {index}: per 480 steps of a grasp (pregrasp to hold), 4 objects + KR5"),
+        0,
+        0,
+        0,
+        per_480,
+    )
+}
