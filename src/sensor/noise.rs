@@ -1,0 +1,348 @@
+//! The D435i sensor model: stereo depth noise, lost edges, working range, RGB noise and exposure.
+//!
+//! Depth noise follows Intel's stereo error model `RMS_z = z^2 * s / (f * B)` (subpixel error
+//! `s`, focal length `f` of the depth imagers in pixels, baseline `B`), drawn independently per
+//! pixel. The depth imagers' own focal length counts, not the colour camera's that the depth is
+//! aligned to: at 640x480 it is 382.6 px, giving 1.05 mm at 0.5 m and 4.2 mm at 1 m (FACTS 3).
+//!
+//! All randomness comes from the generator passed in: one seed is drawn from it and every band
+//! of rows gets its own ChaCha8 stream of that seed, so the result does not depend on the number
+//! of threads, and two frames of a trial differ only as far as the generator has moved on.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::{FieldError, Frame};
+
+/// Rows per band of noise generation (one random stream each).
+const NOISE_ROWS: usize = 16;
+
+/// The sensor noise model; every part can be turned off on its own.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// Master switch (default: true). Rule 4 of the design: perception sees noisy depth.
+    #[serde(default = "default_true")]
+    pub enabled: bool,
+    /// Stereo subpixel matching error `s` in pixels (default: 0.08 [U]; 0 turns depth noise off).
+    #[serde(default = "default_subpixel")]
+    pub subpixel: f32,
+    /// Stereo baseline `B` in metres (default: 0.05, the D435i).
+    #[serde(default = "default_baseline")]
+    pub baseline_m: f32,
+    /// Focal length `f` of the depth imagers in pixels (default: 382.6, the D435i depth stream
+    /// at 640x480).
+    #[serde(default = "default_stereo_focal")]
+    pub stereo_focal_px: f32,
+    /// Nearer than this the sensor reports no depth (default: 0.28; 0 turns it off).
+    #[serde(default = "default_min_range")]
+    pub min_range_m: f32,
+    /// Farther than this the sensor reports no depth (default: 3.0; 0 turns it off).
+    #[serde(default = "default_max_range")]
+    pub max_range_m: f32,
+    /// Width in pixels of the band around depth discontinuities where depth may be lost
+    /// (default: 2, the pixels either side of the edge and one more; 0 turns it off).
+    #[serde(default = "default_edge_band")]
+    pub edge_band_px: u32,
+    /// A jump in depth between neighbouring pixels larger than this is a discontinuity
+    /// (default: 0.01 m).
+    #[serde(default = "default_edge_jump")]
+    pub edge_jump_m: f32,
+    /// Probability that a pixel in the edge band loses its depth (default: 0.5).
+    #[serde(default = "default_edge_dropout")]
+    pub edge_dropout: f32,
+    /// Depth is reported in steps of this size (default: 0.001 m, the D435i's depth unit;
+    /// 0 keeps full precision).
+    #[serde(default = "default_depth_unit")]
+    pub depth_unit_m: f32,
+    /// Standard deviation of per-pixel, per-channel RGB noise in 8-bit levels (default: 2.0; 0 off).
+    #[serde(default = "default_rgb_sigma")]
+    pub rgb_sigma: f32,
+    /// Standard deviation of the frame's exposure gain around 1 (default: 0.05; 0 off).
+    #[serde(default = "default_exposure_sigma")]
+    pub exposure_sigma: f32,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_subpixel() -> f32 {
+    0.08
+}
+fn default_baseline() -> f32 {
+    0.05
+}
+fn default_stereo_focal() -> f32 {
+    382.6
+}
+fn default_min_range() -> f32 {
+    0.28
+}
+fn default_max_range() -> f32 {
+    3.0
+}
+fn default_edge_band() -> u32 {
+    2
+}
+fn default_edge_jump() -> f32 {
+    0.01
+}
+fn default_edge_dropout() -> f32 {
+    0.5
+}
+fn default_depth_unit() -> f32 {
+    0.001
+}
+fn default_rgb_sigma() -> f32 {
+    2.0
+}
+fn default_exposure_sigma() -> f32 {
+    0.05
+}
+
+impl Default for NoiseConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            subpixel: default_subpixel(),
+            baseline_m: default_baseline(),
+            stereo_focal_px: default_stereo_focal(),
+            min_range_m: default_min_range(),
+            max_range_m: default_max_range(),
+            edge_band_px: default_edge_band(),
+            edge_jump_m: default_edge_jump(),
+            edge_dropout: default_edge_dropout(),
+            depth_unit_m: default_depth_unit(),
+            rgb_sigma: default_rgb_sigma(),
+            exposure_sigma: default_exposure_sigma(),
+        }
+    }
+}
+
+impl NoiseConfig {
+    /// No noise at all: the clean render.
+    pub fn off() -> Self {
+        Self { enabled: false, ..Self::default() }
+    }
+
+    /// The model's depth standard deviation at z-depth `z_m`, metres.
+    ///
+    /// ```
+    /// use graspbench::sensor::NoiseConfig;
+    /// let n = NoiseConfig::default();
+    /// assert!((n.depth_sigma_m(0.5) - 1.045e-3).abs() < 1e-5);
+    /// assert!((n.depth_sigma_m(1.0) - 4.18e-3).abs() < 1e-4);
+    /// ```
+    pub fn depth_sigma_m(&self, z_m: f32) -> f32 {
+        z_m * z_m * self.subpixel / (self.stereo_focal_px * self.baseline_m)
+    }
+
+    /// Checks the numbers; the error names the field.
+    pub fn validate(&self) -> Result<(), FieldError> {
+        let non_negative = [
+            ("subpixel", self.subpixel),
+            ("min_range_m", self.min_range_m),
+            ("max_range_m", self.max_range_m),
+            ("edge_jump_m", self.edge_jump_m),
+            ("depth_unit_m", self.depth_unit_m),
+            ("rgb_sigma", self.rgb_sigma),
+            ("exposure_sigma", self.exposure_sigma),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(FieldError::new(name, format!("{v} must be finite and >= 0")));
+            }
+        }
+        for (name, v) in [("baseline_m", self.baseline_m), ("stereo_focal_px", self.stereo_focal_px)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(FieldError::new(name, format!("{v} must be > 0")));
+            }
+        }
+        if !(0.0..=1.0).contains(&self.edge_dropout) {
+            return Err(FieldError::new(
+                "edge_dropout",
+                format!("{} must be a probability within 0..1", self.edge_dropout),
+            ));
+        }
+        if self.max_range_m > 0.0 && self.max_range_m <= self.min_range_m {
+            return Err(FieldError::new(
+                "max_range_m",
+                format!("{} must exceed min_range_m = {} (or be 0: no limit)", self.max_range_m, self.min_range_m),
+            ));
+        }
+        if self.edge_band_px > 64 {
+            return Err(FieldError::new("edge_band_px", format!("{} must be at most 64", self.edge_band_px)));
+        }
+        Ok(())
+    }
+}
+
+/// Applies the sensor model to a clean frame in place (depth and RGB; the segmentation stays
+/// ground truth). Draws exactly two `u64` from `rng` (a seed and the exposure), whatever the
+/// image size.
+pub fn apply_noise(frame: &mut Frame, config: &NoiseConfig, rng: &mut impl Rng) {
+    if !config.enabled {
+        return;
+    }
+    let seed = rng.next_u64();
+    let exposure = approx_normal(rng.next_u64());
+    let gain = (1.0 + config.exposure_sigma * exposure).clamp(0.5, 1.5);
+    // The 8-bit values are sRGB-encoded: a linear gain g scales them by about g^(1/2.2).
+    let gain_srgb = gain.powf(1.0 / 2.2);
+    let w = frame.width as usize;
+    let edges = edge_band_mask(&frame.depth_m, w, config);
+
+    let c = *config;
+    frame
+        .depth_m
+        .par_chunks_mut(NOISE_ROWS * w)
+        .zip(frame.rgb.par_chunks_mut(3 * NOISE_ROWS * w))
+        .enumerate()
+        .for_each(|(band, (depth, rgb))| {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            r.set_stream(band as u64);
+            let offset = band * NOISE_ROWS * w;
+            for (i, z) in depth.iter_mut().enumerate() {
+                *z = noisy_depth(*z, edges.as_ref().is_some_and(|e| e[offset + i] != 0), &c, &mut r);
+            }
+            if c.rgb_sigma > 0.0 || gain_srgb != 1.0 {
+                for v in rgb.iter_mut() {
+                    let n = if c.rgb_sigma > 0.0 { c.rgb_sigma * approx_normal(r.next_u64()) } else { 0.0 };
+                    *v = (*v as f32 * gain_srgb + n).round().clamp(0.0, 255.0) as u8;
+                }
+            }
+        });
+}
+
+#[inline]
+fn noisy_depth(z: f32, on_edge: bool, c: &NoiseConfig, r: &mut ChaCha8Rng) -> f32 {
+    if z <= 0.0 {
+        return 0.0;
+    }
+    if on_edge && uniform(r.next_u32()) < c.edge_dropout {
+        return 0.0;
+    }
+    let mut d = z;
+    if c.subpixel > 0.0 {
+        d += c.depth_sigma_m(z) * normal_pair(r).0;
+    }
+    if c.depth_unit_m > 0.0 {
+        d = (d / c.depth_unit_m).round() * c.depth_unit_m;
+    }
+    if d < c.min_range_m || (c.max_range_m > 0.0 && d > c.max_range_m) || d <= 0.0 {
+        return 0.0;
+    }
+    d
+}
+
+/// Pixels within the edge band of a depth discontinuity (including edges against no depth),
+/// or `None` when the band is off.
+fn edge_band_mask(depth: &[f32], w: usize, c: &NoiseConfig) -> Option<Vec<u8>> {
+    if c.edge_band_px == 0 || c.edge_dropout == 0.0 || w == 0 {
+        return None;
+    }
+    let h = depth.len() / w;
+    let mut mask = vec![0u8; depth.len()];
+    let jump = |a: f32, b: f32| (a > 0.0) != (b > 0.0) || (a - b).abs() > c.edge_jump_m;
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if x + 1 < w && jump(depth[i], depth[i + 1]) {
+                mask[i] = 1;
+                mask[i + 1] = 1;
+            }
+            if y + 1 < h && jump(depth[i], depth[i + w]) {
+                mask[i] = 1;
+                mask[i + w] = 1;
+            }
+        }
+    }
+    // The two pixels either side of an edge are band 1; widen by (band - 1) with a separable max.
+    let r = c.edge_band_px as usize - 1;
+    if r > 0 {
+        let mut tmp = vec![0u8; mask.len()];
+        for y in 0..h {
+            let row = &mask[y * w..(y + 1) * w];
+            for x in 0..w {
+                tmp[y * w + x] = row[x.saturating_sub(r)..(x + r + 1).min(w)].iter().copied().max().unwrap_or(0);
+            }
+        }
+        for y in 0..h {
+            for x in 0..w {
+                let (lo, hi) = (y.saturating_sub(r), (y + r + 1).min(h));
+                mask[y * w + x] = (lo..hi).map(|yy| tmp[yy * w + x]).max().unwrap_or(0);
+            }
+        }
+    }
+    Some(mask)
+}
+
+/// Uniform in [0, 1).
+#[inline(always)]
+fn uniform(bits: u32) -> f32 {
+    (bits >> 8) as f32 * (1.0 / 16_777_216.0)
+}
+
+/// Two independent standard normal samples (Marsaglia's polar method).
+fn normal_pair(r: &mut impl Rng) -> (f32, f32) {
+    loop {
+        let u = 2.0 * uniform(r.next_u32()) - 1.0;
+        let v = 2.0 * uniform(r.next_u32()) - 1.0;
+        let s = u * u + v * v;
+        if s > 0.0 && s < 1.0 {
+            let k = (-2.0 * s.ln() / s).sqrt();
+            return (u * k, v * k);
+        }
+    }
+}
+
+/// An approximately normal sample from 64 random bits: the sum of four uniforms, centred and
+/// scaled to unit variance (Irwin-Hall; tails end at +-3.5). Cheap enough for a million RGB
+/// values a frame, where the exact tail does not matter.
+#[inline(always)]
+fn approx_normal(bits: u64) -> f32 {
+    let s = (bits & 0xFFFF) + ((bits >> 16) & 0xFFFF) + ((bits >> 32) & 0xFFFF) + (bits >> 48);
+    (s as f32 * (1.0 / 65_536.0) - 2.0) * 1.732_050_8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samplers_have_unit_variance() {
+        let mut r = ChaCha8Rng::seed_from_u64(1);
+        let n = 200_000;
+        let (mut s1, mut s2, mut a1, mut a2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for _ in 0..n {
+            let x = normal_pair(&mut r).0 as f64;
+            s1 += x;
+            s2 += x * x;
+            let y = approx_normal(r.next_u64()) as f64;
+            a1 += y;
+            a2 += y * y;
+        }
+        let n = n as f64;
+        assert!((s1 / n).abs() < 0.01 && (s2 / n - 1.0).abs() < 0.02);
+        assert!((a1 / n).abs() < 0.01 && (a2 / n - 1.0).abs() < 0.02);
+    }
+
+    #[test]
+    fn edge_band_marks_both_sides_and_widens() {
+        let (w, h) = (10usize, 3usize);
+        let mut depth = vec![1.0f32; w * h];
+        for y in 0..h {
+            for x in 5..w {
+                depth[y * w + x] = 0.5;
+            }
+        }
+        let one = NoiseConfig { edge_band_px: 1, ..NoiseConfig::default() };
+        let m = edge_band_mask(&depth, w, &one).unwrap();
+        assert_eq!(&m[0..w], &[0, 0, 0, 0, 1, 1, 0, 0, 0, 0]);
+        let two = NoiseConfig { edge_band_px: 2, ..NoiseConfig::default() };
+        let m = edge_band_mask(&depth, w, &two).unwrap();
+        assert_eq!(&m[w..2 * w], &[0, 0, 0, 1, 1, 1, 1, 0, 0, 0]);
+    }
+}
