@@ -4,3 +4,4 @@
 //! also be built and run as a test binary of its own.
 
 mod robot;
+mod sensor;

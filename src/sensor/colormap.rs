@@ -48,7 +48,7 @@ pub fn id_colour(id: u16) -> [u8; 3] {
         return [0, 0, 0];
     }
     let hue = (id as f32 * 0.618_034).fract();
-    let value = if id % 2 == 0 { 0.95 } else { 0.75 };
+    let value = if id.is_multiple_of(2) { 0.95 } else { 0.75 };
     hsv_to_rgb(hue, 0.75, value)
 }
 

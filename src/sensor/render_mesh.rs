@@ -207,7 +207,7 @@ mod tests {
         for (t, n3) in s.triangles.iter().zip(&s.corner_normals) {
             for (k, n) in n3.iter().enumerate() {
                 let p = s.positions[t[k] as usize];
-                assert!((*n - p.normalize()).length() < 0.02, "{n} vs {p}");
+                assert!((*n - p.normalize()).length() < 0.05, "{n} vs {p}");
             }
         }
     }

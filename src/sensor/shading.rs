@@ -116,8 +116,8 @@ pub(crate) fn linear_to_srgb(c: f32) -> f32 {
 }
 
 #[inline(always)]
+#[allow(clippy::manual_clamp)] // `clamp` keeps NaN; max/min turn it into 0, in range by construction.
 fn encode_index(c: f32) -> u32 {
-    // max/min also turn NaN into 0; the index is then in range by construction.
     (c.max(0.0).min(1.0) * (SRGB_LUT - 1) as f32 + 0.5) as u32
 }
 
