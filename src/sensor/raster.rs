@@ -139,9 +139,79 @@ fn ceil_div(n: i64, d: i64) -> i64 {
     -((-n).div_euclid(d))
 }
 
-/// Calls `frag(x, y, attr)` for every covered pixel centre with `row_lo <= y <= row_hi`.
+/// Where scan conversion puts its fragments.
+pub(crate) trait Sink {
+    /// One covered pixel with attribute `z`.
+    fn pixel(&mut self, x: i32, y: i32, z: f32);
+
+    /// Covered pixels `lo..=hi` of row `y`; the attribute at pixel `x` is
+    /// `z_row + za * (x - x0) as f32`, the same value [`Sink::pixel`] would get.
+    #[inline(always)]
+    fn span(&mut self, y: i32, lo: i32, hi: i32, x0: i32, z_row: f32, za: f32) {
+        for x in lo..=hi {
+            self.pixel(x, y, z_row + za * (x - x0) as f32);
+        }
+    }
+
+    /// Pixels `lo..=hi` of row `y` where `edges` cover them (see [`RowEdges`]), with the
+    /// attribute as in [`Sink::span`].
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn edge_span(&mut self, y: i32, lo: i32, hi: i32, x0: i32, z_row: f32, za: f32, edges: RowEdges) {
+        edge_span_by_pixels(self, y, lo, hi, x0, z_row, za, edges);
+    }
+}
+
+/// The per-pixel coverage test of a narrow triangle along one row, in `i32`: pixel `lo + k` is
+/// covered when `e[j] + a[j] * k >= 0` for the three edges `j`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct RowEdges {
+    pub(crate) e: [i32; 3],
+    pub(crate) a: [i32; 3],
+}
+
+impl RowEdges {
+    /// Edge function `j` at pixel `lo + k` (negative outside).
+    #[inline(always)]
+    pub(crate) fn value(&self, j: usize, k: i32) -> i32 {
+        self.e[j].wrapping_add(self.a[j].wrapping_mul(k))
+    }
+
+    #[inline(always)]
+    pub(crate) fn covers(&self, k: i32) -> bool {
+        (self.value(0, k) | self.value(1, k) | self.value(2, k)) >= 0
+    }
+}
+
+/// The edge-tested row loop that [`Sink::edge_span`] defaults to.
 #[inline(always)]
-pub(crate) fn scan(t: &ScreenTri, row_lo: i32, row_hi: i32, mut frag: impl FnMut(i32, i32, f32)) {
+pub(crate) fn edge_span_by_pixels<S: Sink + ?Sized>(
+    sink: &mut S,
+    y: i32,
+    lo: i32,
+    hi: i32,
+    x0: i32,
+    z_row: f32,
+    za: f32,
+    edges: RowEdges,
+) {
+    for x in lo..=hi {
+        if edges.covers(x - lo) {
+            sink.pixel(x, y, z_row + za * (x - x0) as f32);
+        }
+    }
+}
+
+impl<F: FnMut(i32, i32, f32)> Sink for F {
+    #[inline(always)]
+    fn pixel(&mut self, x: i32, y: i32, z: f32) {
+        self(x, y, z)
+    }
+}
+
+/// Sends every covered pixel centre with `row_lo <= y <= row_hi` to `sink`.
+#[inline(always)]
+pub(crate) fn scan(t: &ScreenTri, row_lo: i32, row_hi: i32, sink: &mut impl Sink) {
     let ys = t.y0.max(row_lo);
     let ye = t.y1.min(row_hi);
     let (x0, x1) = (t.x0 as i64, t.x1 as i64);
@@ -160,12 +230,39 @@ pub(crate) fn scan(t: &ScreenTri, row_lo: i32, row_hi: i32, mut frag: impl FnMut
                     hi = lo - 1;
                 }
             }
-            let zrow = t.z0 + t.zb * (y - t.y0) as f32;
-            for x in lo..=hi {
-                frag(x as i32, y, zrow + t.za * (x - x0) as f32);
+            if lo <= hi {
+                let zrow = t.z0 + t.zb * (y - t.y0) as f32;
+                sink.span(y, lo as i32, hi as i32, t.x0, zrow, t.za);
             }
         }
     } else {
+        // A narrow triangle: per-pixel edge tests. The edge functions are linear, so over the
+        // box they lie between their values at its corners; when those fit in i32 with room,
+        // every value does, and the rows are tested in (vectorisable) i32 with wrapping
+        // arithmetic (exact, since every true value fits).
+        const LIMIT: i64 = 1 << 30;
+        let (ys64, ye64) = (ys as i64, ye as i64);
+        let fits = ys <= ye
+            && (0..3).all(|k| {
+                [(x0, ys64), (x1, ys64), (x0, ye64), (x1, ye64)]
+                    .iter()
+                    .all(|&(x, y)| (t.a[k] * x + t.b[k] * y + t.c[k]).abs() < LIMIT)
+            });
+        if fits {
+            let mut edges = RowEdges {
+                e: [0, 1, 2].map(|k| (t.a[k] * x0 + t.b[k] * ys64 + t.c[k]) as i32),
+                a: t.a.map(|a| a as i32),
+            };
+            let b = t.b.map(|b| b as i32);
+            for y in ys..=ye {
+                let zrow = t.z0 + t.zb * (y - t.y0) as f32;
+                sink.edge_span(y, t.x0, t.x1, t.x0, zrow, t.za, edges);
+                for k in 0..3 {
+                    edges.e[k] = edges.e[k].wrapping_add(b[k]);
+                }
+            }
+            return;
+        }
         for y in ys..=ye {
             let yy = y as i64;
             let mut e0 = t.a[0] * x0 + t.b[0] * yy + t.c[0];
@@ -174,7 +271,7 @@ pub(crate) fn scan(t: &ScreenTri, row_lo: i32, row_hi: i32, mut frag: impl FnMut
             let zrow = t.z0 + t.zb * (y - t.y0) as f32;
             for x in x0..=x1 {
                 if (e0 | e1 | e2) >= 0 {
-                    frag(x as i32, y, zrow + t.za * (x - x0) as f32);
+                    sink.pixel(x as i32, y, zrow + t.za * (x - x0) as f32);
                 }
                 e0 += t.a[0];
                 e1 += t.a[1];
@@ -264,7 +361,9 @@ mod tests {
         for (i, t) in tris.iter().enumerate() {
             let v = t.map(|(x, y)| ScreenVertex::new(x, y, 1.0));
             if let Some(st) = setup([&v[0], &v[1], &v[2]], i as u32, Facing::Both, w, h) {
-                scan(&st, 0, h as i32 - 1, |x, y, _| count[(y as u32 * w + x as u32) as usize] += 1);
+                scan(&st, 0, h as i32 - 1, &mut |x: i32, y: i32, _: f32| {
+                    count[(y as u32 * w + x as u32) as usize] += 1
+                });
             }
         }
         count
@@ -338,7 +437,7 @@ mod tests {
         ];
         let wide = setup([&v[0], &v[1], &v[2]], 0, Facing::Both, w, h).unwrap();
         let mut a = Vec::new();
-        scan(&wide, 0, h as i32 - 1, |x, y, z| a.push((x, y, z)));
+        scan(&wide, 0, h as i32 - 1, &mut |x: i32, y: i32, z: f32| a.push((x, y, z)));
         // The same triangle through the per-pixel path: cut the box into narrow strips.
         let mut b = Vec::new();
         for y in 0..h as i32 {

@@ -16,8 +16,8 @@ use rayon::prelude::*;
 use crate::math::Vec3;
 
 use super::raster::{
-    Affine, ClipPlane, Facing, GUARD_PX, MAX_ITEMS, MAX_TRIANGLES_PER_MESH, NO_ID, ScreenTri, ScreenVertex, TRI_BITS,
-    clip_polygon, scan, setup,
+    Affine, ClipPlane, Facing, GUARD_PX, MAX_ITEMS, MAX_TRIANGLES_PER_MESH, NO_ID, RowEdges, ScreenTri, ScreenVertex,
+    Sink, TRI_BITS, clip_polygon, scan, setup,
 };
 use super::shading::{Exponent, SRGB_LUT, ShadeFrame, ShadeItem, shade_band, srgb_table};
 use super::shadow::ShadowMap;
@@ -299,36 +299,208 @@ fn draw_band(
     depth: &mut [f32],
     ids: &mut [u32],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
+            unsafe { draw_band_avx2(items, bin, band, w, init, depth, ids) };
+            return;
+        }
+    }
+    draw_band_generic(items, bin, band, w, init, depth, ids);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn draw_band_avx2(
+    items: &[ItemScratch],
+    bin: &[BinRef],
+    band: usize,
+    w: usize,
+    init: f32,
+    depth: &mut [f32],
+    ids: &mut [u32],
+) {
+    draw_band_generic(items, bin, band, w, init, depth, ids);
+}
+
+/// The z-buffer of a band with triangle ids.
+struct DepthIds<'a> {
+    depth: &'a mut [f32],
+    ids: &'a mut [u32],
+    w: usize,
+    row_lo: i32,
+    id: u32,
+}
+
+impl Sink for DepthIds<'_> {
+    #[inline(always)]
+    fn pixel(&mut self, x: i32, y: i32, z: f32) {
+        let i = (y - self.row_lo) as usize * self.w + x as usize;
+        if z > self.depth[i] {
+            self.depth[i] = z;
+            self.ids[i] = self.id;
+        }
+    }
+
+    #[inline(always)]
+    fn span(&mut self, y: i32, lo: i32, hi: i32, x0: i32, z_row: f32, za: f32) {
+        // Branch-free, so that it vectorises.
+        let start = (y - self.row_lo) as usize * self.w + lo as usize;
+        let len = (hi - lo + 1) as usize;
+        let (depth, ids) = (&mut self.depth[start..start + len], &mut self.ids[start..start + len]);
+        let (base, id) = (lo - x0, self.id);
+        for (k, (d, i)) in depth.iter_mut().zip(ids.iter_mut()).enumerate() {
+            let z = z_row + za * (base + k as i32) as f32;
+            let nearer = z > *d;
+            *d = if nearer { z } else { *d };
+            *i = if nearer { id } else { *i };
+        }
+    }
+
+    #[inline(always)]
+    fn edge_span(&mut self, y: i32, lo: i32, hi: i32, x0: i32, z_row: f32, za: f32, edges: RowEdges) {
+        let row_start = (y - self.row_lo) as usize * self.w;
+        let start = row_start + lo as usize;
+        let len = (hi - lo + 1) as usize;
+        let (base, id) = (lo - x0, self.id);
+        if len <= 8 && start + 8 <= row_start + self.w {
+            // One 8-pixel block in a single vector step; lanes past the span are masked (the
+            // shape of this loop is what the vectoriser accepts: masks folded into sign bits,
+            // results through local arrays).
+            let depth: &mut [f32; 8] = (&mut self.depth[start..start + 8]).try_into().expect("8 pixels");
+            let ids: &mut [u32; 8] = (&mut self.ids[start..start + 8]).try_into().expect("8 pixels");
+            let (mut new_depth, mut new_ids) = ([0f32; 8], [0u32; 8]);
+            let last = len as i32 - 1;
+            for k in 0..8i32 {
+                let inside = (edges.value(0, k) | edges.value(1, k) | edges.value(2, k) | (last - k)) >= 0;
+                let z = z_row + za * (base + k) as f32;
+                let current = depth[k as usize];
+                let nearer = inside & (z > current);
+                new_depth[k as usize] = if nearer { z } else { current };
+                new_ids[k as usize] = if nearer { id } else { ids[k as usize] };
+            }
+            *depth = new_depth;
+            *ids = new_ids;
+            return;
+        }
+        let (depth, ids) = (&mut self.depth[start..start + len], &mut self.ids[start..start + len]);
+        for (k, (d, i)) in depth.iter_mut().zip(ids.iter_mut()).enumerate() {
+            let k = k as i32;
+            let z = z_row + za * (base + k) as f32;
+            let nearer = edges.covers(k) & (z > *d);
+            *d = if nearer { z } else { *d };
+            *i = if nearer { id } else { *i };
+        }
+    }
+}
+
+#[inline(always)]
+fn draw_band_generic(
+    items: &[ItemScratch],
+    bin: &[BinRef],
+    band: usize,
+    w: usize,
+    init: f32,
+    depth: &mut [f32],
+    ids: &mut [u32],
+) {
     depth.fill(init);
     ids.fill(NO_ID);
     let row_lo = (band * BAND_ROWS) as i32;
     let row_hi = row_lo + (depth.len() / w) as i32 - 1;
+    let mut sink = DepthIds { depth, ids, w, row_lo, id: NO_ID };
     for r in bin {
         let t = &items[r.item as usize].tris[r.tri as usize];
-        let id = t.id;
-        scan(t, row_lo, row_hi, |x, y, z| {
-            let i = (y - row_lo) as usize * w + x as usize;
-            if z > depth[i] {
-                depth[i] = z;
-                ids[i] = id;
-            }
-        });
+        sink.id = t.id;
+        scan(t, row_lo, row_hi, &mut sink);
     }
 }
 
 /// One band of the shadow map: the nearest caster (largest `-depth`) per texel.
 fn draw_shadow_band(items: &[ItemScratch], bin: &[BinRef], band: usize, size: usize, texels: &mut [f32]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
+            unsafe { draw_shadow_band_avx2(items, bin, band, size, texels) };
+            return;
+        }
+    }
+    draw_shadow_band_generic(items, bin, band, size, texels);
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn draw_shadow_band_avx2(items: &[ItemScratch], bin: &[BinRef], band: usize, size: usize, texels: &mut [f32]) {
+    draw_shadow_band_generic(items, bin, band, size, texels);
+}
+
+/// The depth map of a band of the shadow map.
+struct NearestDepth<'a> {
+    texels: &'a mut [f32],
+    size: usize,
+    row_lo: i32,
+}
+
+impl Sink for NearestDepth<'_> {
+    #[inline(always)]
+    fn pixel(&mut self, x: i32, y: i32, z: f32) {
+        let i = (y - self.row_lo) as usize * self.size + x as usize;
+        if z > self.texels[i] {
+            self.texels[i] = z;
+        }
+    }
+
+    #[inline(always)]
+    fn span(&mut self, y: i32, lo: i32, hi: i32, x0: i32, z_row: f32, za: f32) {
+        let start = (y - self.row_lo) as usize * self.size + lo as usize;
+        let len = (hi - lo + 1) as usize;
+        let base = lo - x0;
+        for (k, t) in self.texels[start..start + len].iter_mut().enumerate() {
+            let z = z_row + za * (base + k as i32) as f32;
+            let current = *t;
+            *t = if z > current { z } else { current };
+        }
+    }
+
+    #[inline(always)]
+    fn edge_span(&mut self, y: i32, lo: i32, hi: i32, x0: i32, z_row: f32, za: f32, edges: RowEdges) {
+        let row_start = (y - self.row_lo) as usize * self.size;
+        let start = row_start + lo as usize;
+        let len = (hi - lo + 1) as usize;
+        let base = lo - x0;
+        if len <= 8 && start + 8 <= row_start + self.size {
+            let texels: &mut [f32; 8] = (&mut self.texels[start..start + 8]).try_into().expect("8 texels");
+            let mut new_texels = [0f32; 8];
+            let last = len as i32 - 1;
+            for k in 0..8i32 {
+                let inside = (edges.value(0, k) | edges.value(1, k) | edges.value(2, k) | (last - k)) >= 0;
+                let z = z_row + za * (base + k) as f32;
+                let current = texels[k as usize];
+                new_texels[k as usize] = if inside & (z > current) { z } else { current };
+            }
+            *texels = new_texels;
+            return;
+        }
+        for (k, t) in self.texels[start..start + len].iter_mut().enumerate() {
+            let k = k as i32;
+            let z = z_row + za * (base + k) as f32;
+            let current = *t;
+            *t = if edges.covers(k) & (z > current) { z } else { current };
+        }
+    }
+}
+
+#[inline(always)]
+fn draw_shadow_band_generic(items: &[ItemScratch], bin: &[BinRef], band: usize, size: usize, texels: &mut [f32]) {
     texels.fill(f32::NEG_INFINITY);
     let row_lo = (band * BAND_ROWS) as i32;
     let row_hi = row_lo + (texels.len() / size) as i32 - 1;
+    let mut sink = NearestDepth { texels, size, row_lo };
     for r in bin {
         let t = &items[r.item as usize].shadow_tris[r.tri as usize];
-        scan(t, row_lo, row_hi, |x, y, z| {
-            let i = (y - row_lo) as usize * size + x as usize;
-            if z > texels[i] {
-                texels[i] = z;
-            }
-        });
+        scan(t, row_lo, row_hi, &mut sink);
     }
 }
 
