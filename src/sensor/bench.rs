@@ -13,10 +13,13 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::geometry::{Material, Texture, TriMesh};
+use crate::geometry::{Aabb, Material, Texture, TriMesh};
 use crate::math::{Pose3, Quat, Vec3};
 
-use super::{Camera, Frame, Intrinsics, Lighting, PointCloud, RayGrid, RenderItem, RenderMesh, RenderScene, Renderer};
+use super::{
+    Camera, Frame, Intrinsics, Lighting, NoiseConfig, NormalOptions, PointCloud, RayGrid, RenderItem, RenderMesh,
+    RenderScene, Renderer, apply_noise, estimate_normals, voxel_downsample,
+};
 
 /// Timing of one benchmark row.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -247,8 +250,41 @@ pub fn bench_backproject(width: u32, height: u32, world: bool, warmup: usize, ru
     stats(what, width, height, 0, ms)
 }
 
-/// The rows of `graspbench bench render`: 640x480 and 320x240 with and without the arm, and
-/// back-projection at 640x480; `runs` timed runs each after a few warm-up runs.
+/// Median time of the default sensor model on a 640x480 frame of the peer scene.
+pub fn bench_noise(width: u32, height: u32, warmup: usize, runs: usize) -> BenchRow {
+    let camera = peer_camera(width, height);
+    let clean = Renderer::new().render(&peer_scene(true), &camera);
+    let mut frame = clean.clone();
+    let mut rng = crate::rng::trial_rng(0, 0, crate::rng::Stream::SensorNoise);
+    let noise = NoiseConfig::default();
+    let ms = time_runs(warmup, runs, || {
+        frame.depth_m.copy_from_slice(&clean.depth_m);
+        frame.rgb.copy_from_slice(&clean.rgb);
+        apply_noise(&mut frame, &noise, &mut rng);
+    });
+    stats("sensor noise (depth, edges, rgb, exposure)", width, height, 0, ms)
+}
+
+/// Median time of the cloud a grasp detector starts from: world-frame back-projection, the
+/// workspace crop above the table, 4 mm voxels and normals (radius 1 cm).
+pub fn bench_cloud_pipeline(width: u32, height: u32, warmup: usize, runs: usize) -> BenchRow {
+    let camera = peer_camera(width, height);
+    let frame = Renderer::new().render(&peer_scene(true), &camera);
+    let rays = RayGrid::new(&camera.intrinsics);
+    let mut cloud = PointCloud::new();
+    let workspace = Aabb { min: Vec3::new(-0.5, -0.4, -0.01), max: Vec3::new(0.5, 0.4, 0.3) };
+    let ms = time_runs(warmup, runs, || {
+        rays.backproject_into(&frame.depth_m, &camera.world_from_camera, &mut cloud);
+        cloud.crop_box(&workspace);
+        let mut down = voxel_downsample(&cloud, 0.004);
+        estimate_normals(&mut down, &NormalOptions::default(), camera.position());
+    });
+    stats("cloud: world, crop, 4 mm voxels, normals", width, height, 0, ms)
+}
+
+/// The rows of `graspbench bench render`: 640x480 and 320x240 with and without the arm,
+/// back-projection at 640x480, and (for the trial budget) the noise model and the cloud
+/// pipeline; `runs` timed runs each after a few warm-up runs.
 pub fn render_suite(runs: usize) -> Vec<BenchRow> {
     let warmup = 5;
     vec![
@@ -258,6 +294,8 @@ pub fn render_suite(runs: usize) -> Vec<BenchRow> {
         bench_render(320, 240, true, warmup, runs),
         bench_backproject(640, 480, false, warmup, runs),
         bench_backproject(640, 480, true, warmup, runs),
+        bench_noise(640, 480, warmup, runs),
+        bench_cloud_pipeline(640, 480, warmup, runs.min(21)),
     ]
 }
 

@@ -37,8 +37,9 @@ pub struct Lighting {
     #[serde(default = "default_true")]
     pub shadows: bool,
     /// Shadow map resolution, texels per side; 0 picks it from the image (default: 0, which is
-    /// 1.6 times the image's longer side rounded up to a multiple of 64: 1024 at 640x480, about
-    /// 0.9 mm a texel over the peer camera's view of the table, and 512 at 320x240).
+    /// 1.25 times the image's longer side rounded up to a multiple of 64: 832 at 640x480, about
+    /// 1.1 mm a texel over the peer camera's view of the table where a pixel covers 1.4 mm, and
+    /// 448 at 320x240).
     #[serde(default = "default_shadow_map_size")]
     pub shadow_map_size: u32,
     /// Colour where no surface is seen, linear RGB (default: `[0.02, 0.02, 0.025]`, a dark room).
@@ -93,7 +94,7 @@ impl Lighting {
         if self.shadow_map_size != 0 {
             return self.shadow_map_size;
         }
-        let want = (1.6 * width.max(height) as f32).ceil() as u32;
+        let want = (1.25 * width.max(height) as f32).ceil() as u32;
         want.div_ceil(64).clamp(1, 128) * 64
     }
 

@@ -187,7 +187,7 @@ pub fn apply_noise(frame: &mut Frame, config: &NoiseConfig, rng: &mut impl Rng) 
         return;
     }
     let seed = rng.next_u64();
-    let exposure = approx_normal(rng.next_u64());
+    let exposure = normal_from_bytes(rng.next_u64());
     let gain = (1.0 + config.exposure_sigma * exposure).clamp(0.5, 1.5);
     // The 8-bit values are sRGB-encoded: a linear gain g scales them by about g^(1/2.2).
     let gain_srgb = gain.powf(1.0 / 2.2);
@@ -195,41 +195,54 @@ pub fn apply_noise(frame: &mut Frame, config: &NoiseConfig, rng: &mut impl Rng) 
     let edges = edge_band_mask(&frame.depth_m, w, config);
 
     let c = *config;
+    let dropout_level = (c.edge_dropout * 256.0).round() as u32;
     frame
         .depth_m
         .par_chunks_mut(NOISE_ROWS * w)
         .zip(frame.rgb.par_chunks_mut(3 * NOISE_ROWS * w))
         .enumerate()
         .for_each(|(band, (depth, rgb))| {
+            // Every pixel takes the same bytes whether or not it uses them, so the draws of a
+            // pixel do not depend on its neighbours: 8 for depth, 1 for the edge dropout,
+            // 2 per colour channel.
+            let n = depth.len();
+            let mut bytes = vec![0u8; BYTES_PER_PIXEL * n];
             let mut r = ChaCha8Rng::seed_from_u64(seed);
             r.set_stream(band as u64);
+            r.fill_bytes(&mut bytes);
+            let (depth_bytes, rest) = bytes.split_at(8 * n);
+            let (edge_bytes, rgb_bytes) = rest.split_at(n);
             let offset = band * NOISE_ROWS * w;
+            let on_edge = |i: usize| edges.as_ref().is_some_and(|e| e[offset + i] != 0);
             for (i, z) in depth.iter_mut().enumerate() {
-                *z = noisy_depth(*z, edges.as_ref().is_some_and(|e| e[offset + i] != 0), &c, &mut r);
+                let dropped = on_edge(i) && (edge_bytes[i] as u32) < dropout_level;
+                let noise = normal_from_bytes(u64::from_le_bytes(depth_bytes[8 * i..8 * i + 8].try_into().expect("8")));
+                *z = if dropped { 0.0 } else { noisy_depth(*z, noise, &c) };
             }
             if c.rgb_sigma > 0.0 || gain_srgb != 1.0 {
-                for v in rgb.iter_mut() {
-                    let n = if c.rgb_sigma > 0.0 { c.rgb_sigma * approx_normal(r.next_u64()) } else { 0.0 };
-                    *v = (*v as f32 * gain_srgb + n).round().clamp(0.0, 255.0) as u8;
+                for (k, v) in rgb.iter_mut().enumerate() {
+                    let bits = u16::from_le_bytes([rgb_bytes[2 * k], rgb_bytes[2 * k + 1]]);
+                    let noisy = *v as f32 * gain_srgb + c.rgb_sigma * normal_from_nibbles(bits);
+                    *v = round_half_away(noisy).clamp(0.0, 255.0) as u8;
                 }
             }
         });
 }
 
-#[inline]
-fn noisy_depth(z: f32, on_edge: bool, c: &NoiseConfig, r: &mut ChaCha8Rng) -> f32 {
+/// Random bytes each pixel takes (see [`apply_noise`]).
+const BYTES_PER_PIXEL: usize = 8 + 1 + 3 * 2;
+
+#[inline(always)]
+fn noisy_depth(z: f32, noise: f32, c: &NoiseConfig) -> f32 {
     if z <= 0.0 {
-        return 0.0;
-    }
-    if on_edge && uniform(r.next_u32()) < c.edge_dropout {
         return 0.0;
     }
     let mut d = z;
     if c.subpixel > 0.0 {
-        d += c.depth_sigma_m(z) * normal_pair(r).0;
+        d += c.depth_sigma_m(z) * noise;
     }
     if c.depth_unit_m > 0.0 {
-        d = (d / c.depth_unit_m).round() * c.depth_unit_m;
+        d = round_half_away(d / c.depth_unit_m) * c.depth_unit_m;
     }
     if d < c.min_range_m || (c.max_range_m > 0.0 && d > c.max_range_m) || d <= 0.0 {
         return 0.0;
@@ -237,74 +250,73 @@ fn noisy_depth(z: f32, on_edge: bool, c: &NoiseConfig, r: &mut ChaCha8Rng) -> f3
     d
 }
 
+/// `x.round()` without the library call it is on baseline x86-64 (values within the i32 range).
+#[inline(always)]
+fn round_half_away(x: f32) -> f32 {
+    (x + 0.5f32.copysign(x)) as i32 as f32
+}
+
 /// Pixels within the edge band of a depth discontinuity (including edges against no depth),
-/// or `None` when the band is off.
+/// or `None` when the band is off. Rows are computed in parallel.
 fn edge_band_mask(depth: &[f32], w: usize, c: &NoiseConfig) -> Option<Vec<u8>> {
     if c.edge_band_px == 0 || c.edge_dropout == 0.0 || w == 0 {
         return None;
     }
     let h = depth.len() / w;
-    let mut mask = vec![0u8; depth.len()];
     let jump = |a: f32, b: f32| (a > 0.0) != (b > 0.0) || (a - b).abs() > c.edge_jump_m;
-    for y in 0..h {
+    // A pixel is on an edge when it jumps against any of its four neighbours.
+    let mut mask = vec![0u8; depth.len()];
+    mask.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        let here = &depth[y * w..(y + 1) * w];
         for x in 0..w {
-            let i = y * w + x;
-            if x + 1 < w && jump(depth[i], depth[i + 1]) {
-                mask[i] = 1;
-                mask[i + 1] = 1;
-            }
-            if y + 1 < h && jump(depth[i], depth[i + w]) {
-                mask[i] = 1;
-                mask[i + w] = 1;
-            }
+            let z = here[x];
+            let mut e = (x > 0 && jump(z, here[x - 1])) || (x + 1 < w && jump(z, here[x + 1]));
+            e |= y > 0 && jump(z, depth[(y - 1) * w + x]);
+            e |= y + 1 < h && jump(z, depth[(y + 1) * w + x]);
+            row[x] = e as u8;
         }
-    }
+    });
     // The two pixels either side of an edge are band 1; widen by (band - 1) with a separable max.
     let r = c.edge_band_px as usize - 1;
     if r > 0 {
         let mut tmp = vec![0u8; mask.len()];
-        for y in 0..h {
-            let row = &mask[y * w..(y + 1) * w];
+        tmp.par_chunks_mut(w).zip(mask.par_chunks(w)).for_each(|(out, row)| {
             for x in 0..w {
-                tmp[y * w + x] = row[x.saturating_sub(r)..(x + r + 1).min(w)].iter().copied().max().unwrap_or(0);
+                out[x] = row[x.saturating_sub(r)..(x + r + 1).min(w)].iter().copied().max().unwrap_or(0);
             }
-        }
-        for y in 0..h {
-            for x in 0..w {
-                let (lo, hi) = (y.saturating_sub(r), (y + r + 1).min(h));
-                mask[y * w + x] = (lo..hi).map(|yy| tmp[yy * w + x]).max().unwrap_or(0);
+        });
+        mask.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
+            let (lo, hi) = (y.saturating_sub(r), (y + r + 1).min(h));
+            for (x, o) in out.iter_mut().enumerate() {
+                *o = (lo..hi).map(|yy| tmp[yy * w + x]).max().unwrap_or(0);
             }
-        }
+        });
     }
     Some(mask)
 }
 
-/// Uniform in [0, 1).
+/// An approximately standard normal sample from 64 random bits: the sum of their eight bytes,
+/// centred and scaled to unit variance (Irwin-Hall of 8: excess kurtosis -0.15, tails end at
+/// +-4.9). Exact in mean and variance, and a few integer operations.
 #[inline(always)]
-fn uniform(bits: u32) -> f32 {
-    (bits >> 8) as f32 * (1.0 / 16_777_216.0)
+fn normal_from_bytes(bits: u64) -> f32 {
+    // Byte sums by halves: pairs, then quads, then all eight.
+    let pairs = (bits & 0x00FF_00FF_00FF_00FF) + ((bits >> 8) & 0x00FF_00FF_00FF_00FF);
+    let quads = (pairs & 0x0000_FFFF_0000_FFFF) + ((pairs >> 16) & 0x0000_FFFF_0000_FFFF);
+    let sum = (quads & 0xFFFF_FFFF) + (quads >> 32);
+    // Mean 8 * 127.5, variance 8 * (256^2 - 1) / 12.
+    (sum as f32 - 1020.0) * (1.0 / 208.995_22)
 }
 
-/// Two independent standard normal samples (Marsaglia's polar method).
-fn normal_pair(r: &mut impl Rng) -> (f32, f32) {
-    loop {
-        let u = 2.0 * uniform(r.next_u32()) - 1.0;
-        let v = 2.0 * uniform(r.next_u32()) - 1.0;
-        let s = u * u + v * v;
-        if s > 0.0 && s < 1.0 {
-            let k = (-2.0 * s.ln() / s).sqrt();
-            return (u * k, v * k);
-        }
-    }
-}
-
-/// An approximately normal sample from 64 random bits: the sum of four uniforms, centred and
-/// scaled to unit variance (Irwin-Hall; tails end at +-3.5). Cheap enough for a million RGB
-/// values a frame, where the exact tail does not matter.
+/// An approximately standard normal sample from 16 random bits: the sum of their four 4-bit
+/// values, centred and scaled (Irwin-Hall of 4, in steps of 0.11; tails end at +-3.3). Good
+/// enough for RGB noise of a couple of levels.
 #[inline(always)]
-fn approx_normal(bits: u64) -> f32 {
-    let s = (bits & 0xFFFF) + ((bits >> 16) & 0xFFFF) + ((bits >> 32) & 0xFFFF) + (bits >> 48);
-    (s as f32 * (1.0 / 65_536.0) - 2.0) * 1.732_050_8
+fn normal_from_nibbles(bits: u16) -> f32 {
+    let b = bits as u32;
+    let sum = (b & 15) + ((b >> 4) & 15) + ((b >> 8) & 15) + (b >> 12);
+    // Mean 4 * 7.5, variance 4 * (16^2 - 1) / 12.
+    (sum as f32 - 30.0) * (1.0 / 9.219_544)
 }
 
 #[cfg(test)]
@@ -312,21 +324,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn samplers_have_unit_variance() {
+    fn samplers_have_zero_mean_and_unit_variance() {
         let mut r = ChaCha8Rng::seed_from_u64(1);
-        let n = 200_000;
-        let (mut s1, mut s2, mut a1, mut a2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        let n = 400_000;
+        let (mut s1, mut s2, mut a1, mut a2, mut s4) = (0.0f64, 0.0f64, 0.0f64, 0.0f64, 0.0f64);
         for _ in 0..n {
-            let x = normal_pair(&mut r).0 as f64;
+            let x = normal_from_bytes(r.next_u64()) as f64;
             s1 += x;
             s2 += x * x;
-            let y = approx_normal(r.next_u64()) as f64;
+            s4 += x.powi(4);
+            let y = normal_from_nibbles(r.next_u32() as u16) as f64;
             a1 += y;
             a2 += y * y;
         }
         let n = n as f64;
-        assert!((s1 / n).abs() < 0.01 && (s2 / n - 1.0).abs() < 0.02);
-        assert!((a1 / n).abs() < 0.01 && (a2 / n - 1.0).abs() < 0.02);
+        assert!((s1 / n).abs() < 0.01 && (s2 / n - 1.0).abs() < 0.01, "{} {}", s1 / n, s2 / n);
+        assert!((s4 / n - 3.0 + 0.15).abs() < 0.05, "fourth moment {}", s4 / n);
+        assert!((a1 / n).abs() < 0.01 && (a2 / n - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn rounding_matches_the_library() {
+        for x in [-2.5f32, -1.5, -0.49, 0.0, 0.5, 1.49999, 2.5, 1234.5] {
+            assert_eq!(round_half_away(x), x.round(), "{x}");
+        }
     }
 
     #[test]

@@ -1,15 +1,13 @@
 //! Surface normals of a point cloud: PCA over the neighbours within a radius, found through a
 //! uniform grid, oriented toward the camera.
 
-use std::collections::HashMap;
-
 use glamx::{DMat3, DSymmetricEigen3, DVec3};
 use rayon::prelude::*;
 
 use crate::math::Vec3;
 
 use super::PointCloud;
-use super::voxel::cell_key;
+use super::voxel::{CellMap, cell_key, cell_of, pack_cell};
 
 /// How normals are estimated.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,7 +36,7 @@ pub fn estimate_normals(cloud: &mut PointCloud, options: &NormalOptions, viewpoi
     let mut order: Vec<(u64, u32)> =
         cloud.points.iter().enumerate().map(|(i, p)| (cell_key(*p, inv), i as u32)).collect();
     order.sort_unstable();
-    let mut cells: HashMap<u64, (u32, u32)> = HashMap::with_capacity(order.len() / 4 + 1);
+    let mut cells: CellMap<(u32, u32)> = CellMap::with_capacity_and_hasher(order.len() / 4 + 1, Default::default());
     let mut start = 0;
     while start < order.len() {
         let mut end = start;
@@ -49,21 +47,22 @@ pub fn estimate_normals(cloud: &mut PointCloud, options: &NormalOptions, viewpoi
         start = end;
     }
     let points = &cloud.points;
+    // The points in cell order, so that a cell's points are contiguous in memory.
+    let sorted: Vec<Vec3> = order.iter().map(|&(_, i)| points[i as usize]).collect();
     let r2 = r * r;
     let normals: Vec<Vec3> = points
         .par_iter()
         .map_init(Vec::new, |near: &mut Vec<(f32, u32)>, &p| {
             near.clear();
-            let c = (p * inv).floor();
+            let [cx, cy, cz] = cell_of(p, inv);
             for dz in -1..=1 {
                 for dy in -1..=1 {
                     for dx in -1..=1 {
-                        let q = (c + Vec3::new(dx as f32, dy as f32, dz as f32) + 0.5) * r;
-                        if let Some(&(s, e)) = cells.get(&cell_key(q, inv)) {
-                            for &(_, j) in &order[s as usize..e as usize] {
-                                let d2 = (points[j as usize] - p).length_squared();
+                        if let Some(&(s, e)) = cells.get(&pack_cell([cx + dx, cy + dy, cz + dz])) {
+                            for (k, q) in sorted[s as usize..e as usize].iter().enumerate() {
+                                let d2 = (*q - p).length_squared();
                                 if d2 <= r2 {
-                                    near.push((d2, j));
+                                    near.push((d2, s + k as u32));
                                 }
                             }
                         }
@@ -77,7 +76,7 @@ pub fn estimate_normals(cloud: &mut PointCloud, options: &NormalOptions, viewpoi
             if near.len() < options.min_neighbours.max(3) {
                 return Vec3::ZERO;
             }
-            let n = pca_normal(near.iter().map(|&(_, j)| points[j as usize]), p);
+            let n = pca_normal(near.iter().map(|&(_, j)| sorted[j as usize]), p);
             if n.dot(viewpoint - p) < 0.0 { -n } else { n }
         })
         .collect();

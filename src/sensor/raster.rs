@@ -46,7 +46,13 @@ pub(crate) struct ScreenVertex {
 
 impl ScreenVertex {
     pub(crate) fn new(sx: f32, sy: f32, attr: f32) -> Self {
-        Self { sx, sy, attr, fx: (sx * SUB as f32).round() as i64, fy: (sy * SUB as f32).round() as i64 }
+        // Round half away from zero in f64 (exact here), without the library call that
+        // `f32::round` is on baseline x86-64.
+        let snap = |v: f32| {
+            let v = v as f64 * SUB as f64;
+            (v + 0.5f64.copysign(v)) as i64
+        };
+        Self { sx, sy, attr, fx: snap(sx), fy: snap(sy) }
     }
 }
 

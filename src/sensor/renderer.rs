@@ -21,7 +21,7 @@ use super::raster::{
 };
 use super::shading::{Exponent, SRGB_LUT, ShadeFrame, ShadeItem, shade_band, srgb_table};
 use super::shadow::ShadowMap;
-use super::{Camera, Frame, Intrinsics, RenderItem, RenderScene};
+use super::{Camera, Frame, Intrinsics, NoiseConfig, RenderItem, RenderScene, apply_noise};
 
 /// Image rows per band: the unit of parallel work (30 bands at 480 rows).
 pub const BAND_ROWS: usize = 16;
@@ -72,7 +72,8 @@ pub struct Renderer {
     y_factor: Vec<f32>,
     srgb: Box<[u8; SRGB_LUT]>,
     stats: RenderStats,
-    /// Whether shading may use the AVX2 build (tests turn it off to compare both).
+    /// Whether rasterisation and shading may use their AVX2 builds (tests turn it off to
+    /// compare both).
     pub(crate) simd: bool,
 }
 
@@ -154,6 +155,20 @@ impl Renderer {
         self.stats
     }
 
+    /// Renders a frame and applies the sensor model: what perception sees. `rng` is the trial's
+    /// sensor-noise stream ([`crate::rng::Stream::SensorNoise`]).
+    pub fn capture(
+        &mut self,
+        scene: &RenderScene,
+        camera: &Camera,
+        noise: &NoiseConfig,
+        rng: &mut impl rand::Rng,
+    ) -> Frame {
+        let mut frame = self.render(scene, camera);
+        apply_noise(&mut frame, noise, rng);
+        frame
+    }
+
     /// Renders a new frame.
     pub fn render(&mut self, scene: &RenderScene, camera: &Camera) -> Frame {
         let mut frame = Frame::new(camera.intrinsics.width, camera.intrinsics.height);
@@ -216,6 +231,7 @@ impl Renderer {
 
         // 3. The shadow map. Bands that held no caster last frame and hold none now are still
         // clear and are skipped.
+        let simd = self.simd;
         if shadows {
             let items = &self.items;
             let bins = &self.shadow_bins;
@@ -229,7 +245,7 @@ impl Renderer {
                     if bins[band].is_empty() && !*dirty {
                         return;
                     }
-                    draw_shadow_band(items, &bins[band], band, shadow_size, texels);
+                    draw_shadow_band(items, &bins[band], band, shadow_size, texels, simd);
                     *dirty = !bins[band].is_empty();
                 });
             self.shadow.build_tiles(&self.shadow_dirty, BAND_ROWS);
@@ -274,7 +290,6 @@ impl Renderer {
         let items = &self.items;
         let bins = &self.bins;
         let init = 1.0 / camera.far_m;
-        let simd = self.simd;
         frame
             .depth_m
             .par_chunks_mut(BAND_ROWS * w)
@@ -282,7 +297,7 @@ impl Renderer {
             .zip(frame.rgb.par_chunks_mut(3 * BAND_ROWS * w).zip(frame.seg.par_chunks_mut(BAND_ROWS * w)))
             .enumerate()
             .for_each(|(band, ((depth, ids), (rgb, seg)))| {
-                draw_band(items, &bins[band], band, w, init, depth, ids);
+                draw_band(items, &bins[band], band, w, init, depth, ids, simd);
                 shade_band(&shade, band * BAND_ROWS, depth, ids, rgb, seg, simd);
             });
     }
@@ -290,6 +305,7 @@ impl Renderer {
 
 /// Visibility of one image band: `1/z` (nearest wins, ties to the earlier triangle) and the
 /// triangle id per pixel.
+#[allow(clippy::too_many_arguments)]
 fn draw_band(
     items: &[ItemScratch],
     bin: &[BinRef],
@@ -298,10 +314,11 @@ fn draw_band(
     init: f32,
     depth: &mut [f32],
     ids: &mut [u32],
+    simd: bool,
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx2") {
+        if simd && std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
             unsafe { draw_band_avx2(items, bin, band, w, init, depth, ids) };
             return;
@@ -418,10 +435,10 @@ fn draw_band_generic(
 }
 
 /// One band of the shadow map: the nearest caster (largest `-depth`) per texel.
-fn draw_shadow_band(items: &[ItemScratch], bin: &[BinRef], band: usize, size: usize, texels: &mut [f32]) {
+fn draw_shadow_band(items: &[ItemScratch], bin: &[BinRef], band: usize, size: usize, texels: &mut [f32], simd: bool) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::is_x86_feature_detected!("avx2") {
+        if simd && std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
             unsafe { draw_shadow_band_avx2(items, bin, band, size, texels) };
             return;
@@ -630,6 +647,23 @@ mod tests {
         let mut generic = Renderer::new();
         generic.simd = false;
         assert_eq!(simd.render(&scene, &camera), generic.render(&scene, &camera));
+    }
+
+    #[test]
+    fn an_empty_scene_is_background() {
+        let camera = bench::peer_camera(64, 48);
+        let frame = Renderer::new().render(&RenderScene::default(), &camera);
+        assert!(frame.depth_m.iter().all(|&z| z == 0.0) && frame.seg.iter().all(|&s| s == 0));
+        assert!(frame.rgb.chunks(3).all(|c| c == frame.rgb_at(0, 0)));
+    }
+
+    #[test]
+    fn changing_resolution_between_frames_is_fine() {
+        let mut r = Renderer::new();
+        let scene = bench::peer_scene(true);
+        let small = r.render(&scene, &bench::peer_camera(160, 120));
+        let _ = r.render(&scene, &bench::peer_camera(320, 240));
+        assert_eq!(r.render(&scene, &bench::peer_camera(160, 120)), small);
     }
 
     #[test]

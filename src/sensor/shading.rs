@@ -214,6 +214,8 @@ struct RunScratch {
     sz: [f32; CHUNK],
     spec: [f32; CHUNK],
     pow: [f32; CHUNK],
+    tile_index: [u32; CHUNK],
+    tile_value: [f32; CHUNK],
     idx: [u32; 3 * CHUNK],
 }
 
@@ -238,6 +240,8 @@ impl RunScratch {
             sz: z,
             spec: z,
             pow: z,
+            tile_index: [0; CHUNK],
+            tile_value: z,
             idx: [0; 3 * CHUNK],
         }
     }
@@ -330,11 +334,7 @@ fn shade_run(
             sy[i] = ax.y * qx + ay.y * qy + az.y * qz + at.y;
             sz[i] = ax.z * qx + ay.z * qy + az.z * qz + at.z;
         }
-        for i in 0..n {
-            if lit[i] > 0.0 {
-                lit[i] = map.lit(Vec3::new(sx[i], sy[i], sz[i]));
-            }
-        }
+        map.lit_run((sx, sy, sz), lit, &mut s.tile_index[..n], &mut s.tile_value[..n]);
     }
 
     // Blinn-Phong highlight.

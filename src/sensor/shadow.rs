@@ -150,18 +150,57 @@ impl ShadowMap {
 
     /// The lit fraction 0..1 at a map point `(texel x, texel y, -depth)`, filtered over the four
     /// nearest texels (bilinear percentage-closer filtering).
-    #[inline(always)]
+    #[cfg(test)]
     pub(crate) fn lit(&self, s: Vec3) -> f32 {
+        let (x, y) = (fast_floor(s.x), fast_floor(s.y));
+        let n = self.size as i32;
+        if x >= 0 && y >= 0 && x < n && y < n {
+            let tile = self.tiles[(y as usize / TILE) * self.tiles_per_row + x as usize / TILE];
+            if tile <= s.z + self.bias_m {
+                return 1.0;
+            }
+        }
+        self.filtered(s)
+    }
+
+    /// [`ShadowMap::lit`] for a run of points, updating `lit` where it is above zero (faces
+    /// turned to the light). The tile test runs as vector loops; only points near casters read
+    /// the four texels. `tile_index` and `tile_value` are scratch as long as the run.
+    #[inline(always)]
+    pub(crate) fn lit_run(
+        &self,
+        (sx, sy, sz): (&[f32], &[f32], &[f32]),
+        lit: &mut [f32],
+        tile_index: &mut [u32],
+        tile_value: &mut [f32],
+    ) {
+        let n = self.size as i32;
+        let per_row = self.tiles_per_row as i32;
+        const OFF: u32 = u32::MAX;
+        for i in 0..sx.len() {
+            let (x, y) = (fast_floor(sx[i]), fast_floor(sy[i]));
+            let on_map = (x >= 0) & (y >= 0) & (x < n) & (y < n);
+            let t = (y / TILE as i32) * per_row + x / TILE as i32;
+            tile_index[i] = if on_map { t as u32 } else { OFF };
+        }
+        for (v, &t) in tile_value.iter_mut().zip(tile_index.iter()) {
+            *v = if t == OFF { f32::INFINITY } else { self.tiles[t as usize] };
+        }
+        for i in 0..sx.len() {
+            // Off the map or near a caster: the filtered lookup decides.
+            if lit[i] > 0.0 && !(tile_value[i] <= sz[i] + self.bias_m) {
+                lit[i] = self.filtered(Vec3::new(sx[i], sy[i], sz[i]));
+            }
+        }
+    }
+
+    /// Bilinear percentage-closer filtering of the four texels around `s`.
+    #[inline(always)]
+    fn filtered(&self, s: Vec3) -> f32 {
         let n = self.size as i32;
         let (x, y) = (fast_floor(s.x), fast_floor(s.y));
         let (tx, ty) = (s.x - x as f32, s.y - y as f32);
         let limit = s.z + self.bias_m;
-        if x >= 0 && y >= 0 && x < n && y < n {
-            let tile = self.tiles[(y as usize / TILE) * self.tiles_per_row + x as usize / TILE];
-            if tile <= limit {
-                return 1.0;
-            }
-        }
         let (t00, t10, t01, t11) = if x >= 0 && y >= 0 && x < n - 1 && y < n - 1 {
             let i = (y * n + x) as usize;
             let row = &self.texels[i..i + n as usize + 2];
@@ -177,5 +216,33 @@ impl ShadowMap {
         let top = f(t00) + (f(t10) - f(t00)) * tx;
         let bottom = f(t01) + (f(t11) - f(t01)) * tx;
         top + (bottom - top) * ty
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_match_single_lookups() {
+        let mut map = ShadowMap::new();
+        map.size = 64;
+        map.bias_m = 0.001;
+        map.texels =
+            (0..64 * 64).map(|i| if (i / 64) % 16 < 5 && i % 64 > 20 { -0.5 } else { f32::NEG_INFINITY }).collect();
+        map.build_tiles(&[true; 4], 16);
+        let pts: Vec<Vec3> = (0..60)
+            .map(|i| Vec3::new(i as f32 * 1.13 - 3.0, (i * 7 % 70) as f32 - 2.5, -0.6 + 0.003 * i as f32))
+            .collect();
+        let (sx, sy, sz): (Vec<f32>, Vec<f32>, Vec<f32>) =
+            (pts.iter().map(|p| p.x).collect(), pts.iter().map(|p| p.y).collect(), pts.iter().map(|p| p.z).collect());
+        let mut lit = vec![1.0; 60];
+        lit[3] = 0.0;
+        map.lit_run((&sx, &sy, &sz), &mut lit, &mut [0; 60], &mut [0.0; 60]);
+        for (i, p) in pts.iter().enumerate() {
+            let want = if i == 3 { 0.0 } else { map.lit(*p) };
+            assert_eq!(lit[i], want, "point {i} at {p}");
+        }
+        assert!(lit.iter().any(|&l| l == 0.0) && lit.iter().filter(|&&l| l == 1.0).count() > 10);
     }
 }
