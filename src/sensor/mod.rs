@@ -53,6 +53,7 @@ pub mod render_scene;
 pub mod renderer;
 mod shading;
 mod shadow;
+mod simd;
 mod texture;
 pub mod voxel;
 pub mod writers;

@@ -14,6 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::simd::with_avx2;
 use super::{FieldError, Frame};
 
 /// Rows per band of noise generation (one random stream each).
@@ -210,50 +211,120 @@ pub fn apply_noise(frame: &mut Frame, config: &NoiseConfig, rng: &mut impl Rng) 
             let mut r = ChaCha8Rng::seed_from_u64(seed);
             r.set_stream(band as u64);
             r.fill_bytes(&mut bytes);
-            let (depth_bytes, rest) = bytes.split_at(8 * n);
-            let (edge_bytes, rgb_bytes) = rest.split_at(n);
             let offset = band * NOISE_ROWS * w;
-            let on_edge = |i: usize| edges.as_ref().is_some_and(|e| e[offset + i] != 0);
-            for (i, z) in depth.iter_mut().enumerate() {
-                let dropped = on_edge(i) && (edge_bytes[i] as u32) < dropout_level;
-                let noise = normal_from_bytes(u64::from_le_bytes(depth_bytes[8 * i..8 * i + 8].try_into().expect("8")));
-                *z = if dropped { 0.0 } else { noisy_depth(*z, noise, &c) };
-            }
-            if c.rgb_sigma > 0.0 || gain_srgb != 1.0 {
-                for (k, v) in rgb.iter_mut().enumerate() {
-                    let bits = u16::from_le_bytes([rgb_bytes[2 * k], rgb_bytes[2 * k + 1]]);
-                    let noisy = *v as f32 * gain_srgb + c.rgb_sigma * normal_from_nibbles(bits);
-                    *v = round_half_away(noisy).clamp(0.0, 255.0) as u8;
-                }
-            }
+            let no_edges = vec![0u8; if edges.is_some() { 0 } else { n }];
+            let on_edge = edges.as_ref().map_or(&no_edges[..], |e| &e[offset..offset + n]);
+            let pass = NoisePass { model: DepthModel::new(&c), dropout_level, rgb_sigma: c.rgb_sigma, gain_srgb };
+            pass.apply(depth, rgb, &bytes, on_edge);
         });
+}
+
+/// The per-pixel work of a band, with everything fixed for the frame.
+struct NoisePass {
+    model: DepthModel,
+    dropout_level: u32,
+    rgb_sigma: f32,
+    gain_srgb: f32,
+}
+
+impl NoisePass {
+    fn apply(&self, depth: &mut [f32], rgb: &mut [u8], bytes: &[u8], on_edge: &[u8]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU has AVX2, the only feature the function is compiled for.
+                unsafe { self.apply_avx2(depth, rgb, bytes, on_edge) };
+                return;
+            }
+        }
+        self.apply_generic(depth, rgb, bytes, on_edge);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn apply_avx2(&self, depth: &mut [f32], rgb: &mut [u8], bytes: &[u8], on_edge: &[u8]) {
+        self.apply_generic(depth, rgb, bytes, on_edge);
+    }
+
+    /// Branch-free per pixel, so that the loops vectorise.
+    #[inline(always)]
+    fn apply_generic(&self, depth: &mut [f32], rgb: &mut [u8], bytes: &[u8], on_edge: &[u8]) {
+        let n = depth.len();
+        let (depth_bytes, rest) = bytes.split_at(8 * n);
+        let (edge_bytes, rgb_bytes) = rest.split_at(n);
+        for (((z, b), &edge), &dropout) in
+            depth.iter_mut().zip(depth_bytes.chunks_exact(8)).zip(on_edge).zip(edge_bytes)
+        {
+            let noise = normal_from_bytes(u64::from_le_bytes(b.try_into().expect("8 bytes")));
+            let dropped = (edge != 0) & ((dropout as u32) < self.dropout_level);
+            let d = self.model.measure(*z, noise);
+            *z = if dropped { 0.0 } else { d };
+        }
+        if self.rgb_sigma > 0.0 || self.gain_srgb != 1.0 {
+            for (v, b) in rgb.iter_mut().zip(rgb_bytes.chunks_exact(2)) {
+                let noise = normal_from_nibbles(u16::from_le_bytes([b[0], b[1]]));
+                let noisy = *v as f32 * self.gain_srgb + self.rgb_sigma * noise;
+                *v = round_to_u8(noisy);
+            }
+        }
+    }
+}
+
+/// The depth part of the model with its constants worked out once.
+struct DepthModel {
+    /// `s / (f * B)`: the noise standard deviation is this times `z^2`.
+    k: f32,
+    quantise: bool,
+    unit: f32,
+    inv_unit: f32,
+    min: f32,
+    max: f32,
+}
+
+impl DepthModel {
+    fn new(c: &NoiseConfig) -> Self {
+        let quantise = c.depth_unit_m > 0.0;
+        Self {
+            k: c.subpixel / (c.stereo_focal_px * c.baseline_m),
+            quantise,
+            unit: c.depth_unit_m,
+            inv_unit: if quantise { 1.0 / c.depth_unit_m } else { 1.0 },
+            min: c.min_range_m,
+            max: if c.max_range_m > 0.0 { c.max_range_m } else { f32::INFINITY },
+        }
+    }
+
+    /// The measured depth of a true z-depth `z` (0: none) with a standard normal `noise`.
+    #[inline(always)]
+    fn measure(&self, z: f32, noise: f32) -> f32 {
+        let d = z + self.k * z * z * noise;
+        let q = round_nearest(d * self.inv_unit) * self.unit;
+        let d = if self.quantise { q } else { d };
+        let valid = (z > 0.0) & (d > 0.0) & (d >= self.min) & (d <= self.max);
+        if valid { d } else { 0.0 }
+    }
 }
 
 /// Random bytes each pixel takes (see [`apply_noise`]).
 const BYTES_PER_PIXEL: usize = 8 + 1 + 3 * 2;
 
+/// 2^23: adding it to a float of magnitude below 2^22 leaves the nearest integer in the low
+/// mantissa bits (IEEE round to nearest, ties to even). Pure float operations vectorise, where
+/// Rust's saturating float-to-int casts do not.
+const ROUNDER: f32 = 8_388_608.0;
+
+/// `x` rounded to the nearest integer (ties to even), for |x| < 2^22 (1.5 * 2^23 keeps the
+/// sum within one binade for either sign).
 #[inline(always)]
-fn noisy_depth(z: f32, noise: f32, c: &NoiseConfig) -> f32 {
-    if z <= 0.0 {
-        return 0.0;
-    }
-    let mut d = z;
-    if c.subpixel > 0.0 {
-        d += c.depth_sigma_m(z) * noise;
-    }
-    if c.depth_unit_m > 0.0 {
-        d = round_half_away(d / c.depth_unit_m) * c.depth_unit_m;
-    }
-    if d < c.min_range_m || (c.max_range_m > 0.0 && d > c.max_range_m) || d <= 0.0 {
-        return 0.0;
-    }
-    d
+fn round_nearest(x: f32) -> f32 {
+    (x + 1.5 * ROUNDER) - 1.5 * ROUNDER
 }
 
-/// `x.round()` without the library call it is on baseline x86-64 (values within the i32 range).
+/// `x` rounded to the nearest integer and clamped to 0..=255 (NaN gives 0).
 #[inline(always)]
-fn round_half_away(x: f32) -> f32 {
-    (x + 0.5f32.copysign(x)) as i32 as f32
+#[allow(clippy::manual_clamp)] // `clamp` keeps NaN; max/min turn it into 0.
+fn round_to_u8(x: f32) -> u8 {
+    ((x.max(0.0).min(255.0) + ROUNDER).to_bits() & 0xFF) as u8
 }
 
 /// Pixels within the edge band of a depth discontinuity (including edges against no depth),
@@ -263,33 +334,57 @@ fn edge_band_mask(depth: &[f32], w: usize, c: &NoiseConfig) -> Option<Vec<u8>> {
         return None;
     }
     let h = depth.len() / w;
-    let jump = |a: f32, b: f32| (a > 0.0) != (b > 0.0) || (a - b).abs() > c.edge_jump_m;
+    let t = c.edge_jump_m;
+    // No short-circuits: the loops below vectorise.
+    let jump = |a: f32, b: f32| (((a > 0.0) ^ (b > 0.0)) | ((a - b).abs() > t)) as u8;
     // A pixel is on an edge when it jumps against any of its four neighbours.
     let mut mask = vec![0u8; depth.len()];
     mask.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
-        let here = &depth[y * w..(y + 1) * w];
-        for x in 0..w {
-            let z = here[x];
-            let mut e = (x > 0 && jump(z, here[x - 1])) || (x + 1 < w && jump(z, here[x + 1]));
-            e |= y > 0 && jump(z, depth[(y - 1) * w + x]);
-            e |= y + 1 < h && jump(z, depth[(y + 1) * w + x]);
-            row[x] = e as u8;
-        }
+        with_avx2(true, || {
+            let here = &depth[y * w..(y + 1) * w];
+            for ((m, &a), &b) in row[1..].iter_mut().zip(&here[1..]).zip(&here[..w - 1]) {
+                *m |= jump(a, b);
+            }
+            for ((m, &a), &b) in row[..w - 1].iter_mut().zip(&here[..w - 1]).zip(&here[1..]) {
+                *m |= jump(a, b);
+            }
+            if y > 0 {
+                for ((m, &a), &b) in row.iter_mut().zip(here).zip(&depth[(y - 1) * w..y * w]) {
+                    *m |= jump(a, b);
+                }
+            }
+            if y + 1 < h {
+                for ((m, &a), &b) in row.iter_mut().zip(here).zip(&depth[(y + 1) * w..(y + 2) * w]) {
+                    *m |= jump(a, b);
+                }
+            }
+        })
     });
-    // The two pixels either side of an edge are band 1; widen by (band - 1) with a separable max.
+    // The two pixels either side of an edge are band 1; widen by (band - 1) in x, then in y.
     let r = c.edge_band_px as usize - 1;
     if r > 0 {
-        let mut tmp = vec![0u8; mask.len()];
-        tmp.par_chunks_mut(w).zip(mask.par_chunks(w)).for_each(|(out, row)| {
-            for x in 0..w {
-                out[x] = row[x.saturating_sub(r)..(x + r + 1).min(w)].iter().copied().max().unwrap_or(0);
-            }
+        let mut wide = mask.clone();
+        wide.par_chunks_mut(w).zip(mask.par_chunks(w)).for_each(|(out, row)| {
+            with_avx2(true, || {
+                for s in 1..=r.min(w - 1) {
+                    for (o, &m) in out[s..].iter_mut().zip(&row[..w - s]) {
+                        *o |= m;
+                    }
+                    for (o, &m) in out[..w - s].iter_mut().zip(&row[s..]) {
+                        *o |= m;
+                    }
+                }
+            })
         });
         mask.par_chunks_mut(w).enumerate().for_each(|(y, out)| {
-            let (lo, hi) = (y.saturating_sub(r), (y + r + 1).min(h));
-            for (x, o) in out.iter_mut().enumerate() {
-                *o = (lo..hi).map(|yy| tmp[yy * w + x]).max().unwrap_or(0);
-            }
+            with_avx2(true, || {
+                out.fill(0);
+                for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
+                    for (o, &m) in out.iter_mut().zip(&wide[yy * w..(yy + 1) * w]) {
+                        *o |= m;
+                    }
+                }
+            })
         });
     }
     Some(mask)
@@ -344,9 +439,14 @@ mod tests {
     }
 
     #[test]
-    fn rounding_matches_the_library() {
-        for x in [-2.5f32, -1.5, -0.49, 0.0, 0.5, 1.49999, 2.5, 1234.5] {
-            assert_eq!(round_half_away(x), x.round(), "{x}");
+    fn rounding_without_casts_rounds_to_nearest() {
+        for (x, want) in
+            [(-3.0f32, 0u8), (0.49, 0), (0.51, 1), (1.5, 2), (2.5, 2), (254.6, 255), (300.0, 255), (f32::NAN, 0)]
+        {
+            assert_eq!(round_to_u8(x), want, "{x}");
+        }
+        for (x, want) in [(0.4f32, 0.0f32), (123.6, 124.0), (-2.4, -2.0), (4000.5, 4000.0)] {
+            assert_eq!(round_nearest(x), want, "{x}");
         }
     }
 

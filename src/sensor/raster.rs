@@ -191,6 +191,7 @@ impl RowEdges {
 
 /// The edge-tested row loop that [`Sink::edge_span`] defaults to.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn edge_span_by_pixels<S: Sink + ?Sized>(
     sink: &mut S,
     y: i32,
@@ -263,8 +264,8 @@ pub(crate) fn scan(t: &ScreenTri, row_lo: i32, row_hi: i32, sink: &mut impl Sink
             for y in ys..=ye {
                 let zrow = t.z0 + t.zb * (y - t.y0) as f32;
                 sink.edge_span(y, t.x0, t.x1, t.x0, zrow, t.za, edges);
-                for k in 0..3 {
-                    edges.e[k] = edges.e[k].wrapping_add(b[k]);
+                for (e, b) in edges.e.iter_mut().zip(b) {
+                    *e = e.wrapping_add(b);
                 }
             }
             return;

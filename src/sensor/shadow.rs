@@ -187,8 +187,8 @@ impl ShadowMap {
             *v = if t == OFF { f32::INFINITY } else { self.tiles[t as usize] };
         }
         for i in 0..sx.len() {
-            // Off the map or near a caster: the filtered lookup decides.
-            if lit[i] > 0.0 && !(tile_value[i] <= sz[i] + self.bias_m) {
+            // Off the map (infinite) or near a caster: the filtered lookup decides.
+            if lit[i] > 0.0 && tile_value[i] > sz[i] + self.bias_m {
                 lit[i] = self.filtered(Vec3::new(sx[i], sy[i], sz[i]));
             }
         }
@@ -243,6 +243,6 @@ mod tests {
             let want = if i == 3 { 0.0 } else { map.lit(*p) };
             assert_eq!(lit[i], want, "point {i} at {p}");
         }
-        assert!(lit.iter().any(|&l| l == 0.0) && lit.iter().filter(|&&l| l == 1.0).count() > 10);
+        assert!(lit.contains(&0.0) && lit.iter().filter(|&&l| l == 1.0).count() > 10);
     }
 }

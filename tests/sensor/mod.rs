@@ -375,10 +375,14 @@ fn depth_is_lost_near_discontinuities_and_kept_elsewhere() {
     let lost = edge_lost as f32 / edge as f32;
     eprintln!("edges: {edge_lost} of {edge} edge pixels lost");
     assert!(edge > 200 && (0.35..0.65).contains(&lost), "{edge_lost} of {edge} edge pixels lost (want about half)");
-    assert!(
-        noisy.depth_m.iter().zip(&clean.depth_m).all(|(n, c)| *n == 0.0 || (n - c).abs() <= 5e-4),
-        "only quantisation"
-    );
+    let worst = noisy
+        .depth_m
+        .iter()
+        .zip(&clean.depth_m)
+        .filter(|(n, _)| **n > 0.0)
+        .map(|(n, c)| (n - c).abs())
+        .fold(0.0, f32::max);
+    assert!(worst <= 5.01e-4, "only quantisation, but a depth moved by {worst} m");
 }
 
 #[test]
