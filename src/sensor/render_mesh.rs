@@ -12,7 +12,9 @@ pub struct MeshOptions {
     /// (default: 40 degrees: spheres and cylinder sides look round, box edges and can rims stay crisp).
     pub crease_angle_deg: f32,
     /// Render both sides of each triangle (default: false; closed outward-wound meshes are
-    /// back-face culled, which halves the work). Use it for open meshes such as a single plane.
+    /// back-face culled, which halves the work). Open meshes (with edges that only one
+    /// triangle uses, such as a single plane or a cup without a bottom) are always drawn
+    /// double-sided, so that they show no holes.
     pub double_sided: bool,
 }
 
@@ -114,6 +116,16 @@ impl RenderMesh {
             }
         }
 
+        // An edge used by one triangle only: the mesh is open and its inside can be seen.
+        let mut edge_uses: HashMap<(u32, u32), u32> = HashMap::new();
+        for t in &triangles {
+            for k in 0..3 {
+                let (a, b) = (canon[t[k] as usize], canon[t[(k + 1) % 3] as usize]);
+                *edge_uses.entry((a.min(b), a.max(b))).or_insert(0) += 1;
+            }
+        }
+        let open = edge_uses.values().any(|&n| n == 1);
+
         let cos_crease = options.crease_angle_deg.to_radians().cos();
         let corner_normals: Vec<[Vec3; 3]> = triangles
             .iter()
@@ -158,7 +170,7 @@ impl RenderMesh {
             face_normals,
             flat,
             bary,
-            double_sided: options.double_sided,
+            double_sided: options.double_sided || open,
             aabb,
             bound_center,
             bound_radius,
@@ -210,6 +222,17 @@ mod tests {
                 assert!((*n - p.normalize()).length() < 0.05, "{n} vs {p}");
             }
         }
+    }
+
+    #[test]
+    fn open_meshes_are_drawn_double_sided() {
+        let closed = RenderMesh::new(&TriMesh::cylinder(0.03, 0.1, 12));
+        assert!(!closed.is_double_sided());
+        let mut cup = TriMesh::cylinder(0.03, 0.1, 12);
+        // Drop the top cap: the triangles that touch the top pole.
+        let top = cup.positions.len() as u32 - 1;
+        cup.triangles.retain(|t| !t.contains(&top));
+        assert!(RenderMesh::new(&cup).is_double_sided());
     }
 
     #[test]

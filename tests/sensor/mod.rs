@@ -456,28 +456,35 @@ fn one_colour_objects_differ_by_shape_and_shading() {
 }
 
 #[test]
-fn double_sided_meshes_show_their_back() {
-    // A single square seen from below: culled when single-sided, drawn when double-sided.
-    let quad = TriMesh::new(
-        vec![
-            Vec3::new(-0.5, -0.5, 0.0),
-            Vec3::new(0.5, -0.5, 0.0),
-            Vec3::new(0.5, 0.5, 0.0),
-            Vec3::new(-0.5, 0.5, 0.0),
-        ],
-        vec![[0, 1, 2], [0, 2, 3]],
-    );
+fn back_faces_show_only_when_double_sided_or_open() {
+    // A camera inside a closed 1 m box sees the back faces of its walls: culled when
+    // single-sided, drawn when double-sided. An open mesh (one square) is always drawn.
     let camera = Camera::new(
         Intrinsics::default().scaled_to(64, 48),
-        Camera::optical_look_at(Vec3::new(0.0, 0.0, -0.5), Vec3::ZERO, Vec3::Y),
+        Camera::optical_look_at(Vec3::new(0.0, 0.0, 0.0), Vec3::new(0.0, 0.0, -1.0), Vec3::Y),
     );
-    for (double_sided, want) in [(false, 0.0), (true, 0.5)] {
-        let mesh = RenderMesh::with_options(&quad, &MeshOptions { double_sided, ..MeshOptions::default() });
+    let render = |mesh: RenderMesh| {
         let mut scene = RenderScene::new(Lighting::default());
         scene.items.push(RenderItem::new(Arc::new(mesh), Pose3::IDENTITY, Material::plain([0.5, 0.5, 0.5]), 2));
         let frame = Renderer::new().render(&scene, &camera);
-        assert!((frame.depth_m[frame.index(32, 24)] - want).abs() < 1e-4, "double_sided {double_sided}");
-    }
+        frame.depth_m[frame.index(32, 24)]
+    };
+    let cube = TriMesh::cuboid(Vec3::ONE);
+    assert_eq!(render(RenderMesh::new(&cube)), 0.0, "single-sided: the inside is culled");
+    let both = RenderMesh::with_options(&cube, &MeshOptions { double_sided: true, ..MeshOptions::default() });
+    assert!((render(both) - 0.5).abs() < 1e-4, "double-sided: the floor half a metre below");
+    let quad = TriMesh::new(
+        vec![
+            Vec3::new(-0.5, -0.5, -0.3),
+            Vec3::new(0.5, -0.5, -0.3),
+            Vec3::new(0.5, 0.5, -0.3),
+            Vec3::new(-0.5, 0.5, -0.3),
+        ],
+        vec![[0, 2, 1], [0, 3, 2]], // facing down, away from the camera above it
+    );
+    let open = RenderMesh::new(&quad);
+    assert!(open.is_double_sided());
+    assert!((render(open) - 0.3).abs() < 1e-4, "an open mesh shows its back");
 }
 
 // ---------------------------------------------------------------------------------------------
