@@ -126,7 +126,7 @@ pub fn peer_scene(with_arm: bool) -> RenderScene {
     );
     let can = Material {
         texture: Texture::Band { colour: [0.8, 0.05, 0.05], z_min_m: -0.04, z_max_m: 0.04 },
-        specular: 0.6,
+        specular: 0.35,
         shininess: 48.0,
         ..Material::plain([0.6, 0.6, 0.62])
     };

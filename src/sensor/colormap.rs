@@ -16,14 +16,15 @@ pub fn turbo(t: f32) -> [u8; 3] {
 }
 
 /// A depth image as Turbo colours: near (`min_m`) blue, far (`max_m`) red, no depth black.
-/// With `None` for the range, the 1st and 99th percentiles of the valid depths are used.
+/// With `None` for the range, the nearest and farthest valid depths are used. The map's dark
+/// ends are left out (it runs over Turbo's 0.1..0.95), so that no depth stays distinct.
 pub fn depth_to_turbo(depth_m: &[f32], range_m: Option<(f32, f32)>) -> Vec<u8> {
-    let (lo, hi) = range_m.unwrap_or_else(|| percentile_range(depth_m));
+    let (lo, hi) = range_m.unwrap_or_else(|| valid_range(depth_m));
     let span = (hi - lo).max(1e-6);
     let mut out = Vec::with_capacity(3 * depth_m.len());
     for &z in depth_m {
         if z > 0.0 {
-            out.extend_from_slice(&turbo((z - lo) / span));
+            out.extend_from_slice(&turbo(0.1 + 0.85 * ((z - lo) / span).clamp(0.0, 1.0)));
         } else {
             out.extend_from_slice(&[0, 0, 0]);
         }
@@ -31,14 +32,12 @@ pub fn depth_to_turbo(depth_m: &[f32], range_m: Option<(f32, f32)>) -> Vec<u8> {
     out
 }
 
-fn percentile_range(depth_m: &[f32]) -> (f32, f32) {
-    let mut valid: Vec<f32> = depth_m.iter().copied().filter(|&z| z > 0.0).collect();
-    if valid.is_empty() {
-        return (0.0, 1.0);
-    }
-    valid.sort_unstable_by(f32::total_cmp);
-    let at = |q: f32| valid[((valid.len() - 1) as f32 * q) as usize];
-    (at(0.01), at(0.99))
+fn valid_range(depth_m: &[f32]) -> (f32, f32) {
+    let (lo, hi) = depth_m
+        .iter()
+        .filter(|&&z| z > 0.0)
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &z| (lo.min(z), hi.max(z)));
+    if lo <= hi { (lo, hi) } else { (0.0, 1.0) }
 }
 
 /// A distinct colour for an instance id: black for 0 (background), then well-separated hues

@@ -59,7 +59,7 @@ pub fn write_seg_vis_png(path: &Path, frame: &Frame) -> anyhow::Result<()> {
 }
 
 /// Writes depth in Turbo colours (near blue, far red, no depth black) over `range_m`, or over
-/// the 1st to 99th percentile of the valid depths with `None`.
+/// the range of the valid depths with `None`.
 pub fn write_depth_vis_png(path: &Path, frame: &Frame, range_m: Option<(f32, f32)>) -> anyhow::Result<()> {
     write_rgb8(path, frame.width, frame.height, colormap::depth_to_turbo(&frame.depth_m, range_m))
 }
