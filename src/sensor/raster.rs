@@ -288,12 +288,16 @@ pub(crate) fn scan(t: &ScreenTri, row_lo: i32, row_hi: i32, sink: &mut impl Sink
     }
 }
 
-/// `floor` as an integer, without the library call that `f32::floor` is on baseline x86-64
-/// (no SSE4.1). Valid within the `i32` range; NaN gives 0.
+/// `floor(x)` as an integer for |x| < 2^22, with float operations and a bit cast only: no
+/// library call (which `f32::floor` is on baseline x86-64) and no saturating float-to-int cast
+/// (which keeps loops from vectorising). Adding 1.5 * 2^23 leaves the nearest integer in the
+/// low mantissa bits. Outside that range (or for NaN) the value is meaningless but fixed.
 #[inline(always)]
 pub(crate) fn fast_floor(x: f32) -> i32 {
-    let i = x as i32;
-    i - ((i as f32) > x) as i32
+    const C: f32 = 12_582_912.0;
+    let nearest = (x + C) - C;
+    let floor = nearest - if nearest > x { 1.0 } else { 0.0 };
+    ((floor + C).to_bits() as i32).wrapping_sub(0x4B40_0000)
 }
 
 /// An affine map `m * p + t` (a pose or a projection's linear part), kept as a matrix for speed.
@@ -468,6 +472,14 @@ mod tests {
             })
             .unwrap();
         assert!((z - 3.0).abs() < 0.05, "{x} {y} {z}");
+    }
+
+    #[test]
+    fn fast_floor_is_floor() {
+        for x in [-3.5f32, -3.0, -2.9999, -0.5, -1e-7, 0.0, 1e-7, 0.5, 0.9999999, 1.0, 2.5, 3.5, 1e6 + 0.25, -4e6 - 0.5]
+        {
+            assert_eq!(fast_floor(x), x.floor() as i32, "{x}");
+        }
     }
 
     #[test]

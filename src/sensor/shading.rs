@@ -115,10 +115,14 @@ pub(crate) fn linear_to_srgb(c: f32) -> f32 {
     if c <= 0.003_130_8 { 12.92 * c } else { 1.055 * c.powf(1.0 / 2.4) - 0.055 }
 }
 
+/// The sRGB table index of a linear value: `c` clamped to 0..1 (NaN to 0), times 4095, rounded
+/// to nearest. Adding 2^23 leaves the integer in the low mantissa bits: no float-to-int cast,
+/// so the loop vectorises.
 #[inline(always)]
-#[allow(clippy::manual_clamp)] // `clamp` keeps NaN; max/min turn it into 0, in range by construction.
+#[allow(clippy::manual_clamp)] // `clamp` keeps NaN; max/min turn it into 0.
 fn encode_index(c: f32) -> u32 {
-    (c.max(0.0).min(1.0) * (SRGB_LUT - 1) as f32 + 0.5) as u32
+    let scaled = c.max(0.0).min(1.0) * (SRGB_LUT - 1) as f32;
+    (scaled + 8_388_608.0).to_bits() & (SRGB_LUT as u32 - 1)
 }
 
 /// Shades the rows of a band in place: `depth` holds `1/z` on entry and z-depth (or 0) on exit.
