@@ -27,7 +27,8 @@ pub struct NoiseConfig {
     /// Master switch (default: true). Rule 4 of the design: perception sees noisy depth.
     #[serde(default = "default_true")]
     pub enabled: bool,
-    /// Stereo subpixel matching error `s` in pixels (default: 0.08 [U]; 0 turns depth noise off).
+    /// Stereo subpixel matching error `s` in pixels (default: 0.08, unverified in FACTS; 0 turns depth
+    /// noise off).
     #[serde(default = "default_subpixel")]
     pub subpixel: f32,
     /// Stereo baseline `B` in metres (default: 0.05, the D435i).

@@ -10,6 +10,13 @@
 //!
 //! Every band is computed by one task from the same inputs in the same order, so the output is
 //! bit-identical whatever the number of threads (ties in depth go to the earlier triangle).
+//! The hot loops are written so that they vectorise and run as AVX2 builds where the CPU has
+//! AVX2; those builds give the same bits as the baseline ones (no fused multiply-adds).
+//!
+//! Why a rasterizer: ray casting 640x480 through Rapier's query pipeline took about 19 ms a
+//! frame on this machine for four 1.1k-triangle meshes without shadows (shared/DESIGN.md); this
+//! renderer draws the peer scene with a 15k-triangle arm, shadows included, in about 5 ms on
+//! two cores. Depth comes from the z-buffer's `1/z`, which is exact for planar triangles.
 
 use rayon::prelude::*;
 
