@@ -1,8 +1,6 @@
 //! Depth images to point clouds: precomputed pixel rays, a compact cloud that keeps each point's
 //! pixel, colours, frames and the workspace crop.
 
-use rayon::prelude::*;
-
 use crate::geometry::Aabb;
 use crate::math::{Pose3, Vec3};
 
@@ -63,47 +61,27 @@ impl RayGrid {
         assert_eq!(n, w * self.height as usize, "depth image size does not match the rays");
         cloud.colors.clear();
         cloud.normals.clear();
+        cloud.points.resize(n, Vec3::ZERO);
+        cloud.pixels.resize(n, 0);
         let identity = *target_from_camera == Pose3::IDENTITY;
         let map = Affine::from_pose(target_from_camera);
-        // In parallel over bands of rows: count each band's points, then each band writes its
-        // points at its own offset. The order is the pixel order whatever the threads.
-        let band = CLOUD_ROWS * w;
-        let counts: Vec<usize> = depth_m.par_chunks(band).map(|c| c.iter().filter(|&&z| z > 0.0).count()).collect();
-        let total: usize = counts.iter().sum();
-        cloud.points.resize(total, Vec3::ZERO);
-        cloud.pixels.resize(total, 0);
-        let mut outputs = Vec::with_capacity(counts.len());
-        let (mut points, mut pixels) = (&mut cloud.points[..], &mut cloud.pixels[..]);
-        for &c in &counts {
-            let (p_head, p_tail) = points.split_at_mut(c);
-            let (i_head, i_tail) = pixels.split_at_mut(c);
-            outputs.push((p_head, i_head));
-            (points, pixels) = (p_tail, i_tail);
-        }
-        outputs.into_par_iter().zip(depth_m.par_chunks(band)).enumerate().for_each(|(b, ((points, pixels), depth))| {
-            let first_row = b * CLOUD_ROWS;
-            // Every pixel writes at the cursor, which moves on only for pixels with depth; the
-            // last slot is written by the band's last point, so only trailing empty pixels need
-            // the bounds test.
-            let mut k = 0usize;
-            for (r, row_z) in depth.chunks(w).enumerate() {
-                let yf = self.y_factor[first_row + r];
-                let base = (first_row + r) * w;
-                for (col, (&z, &xf)) in row_z.iter().zip(&self.x_factor).enumerate() {
-                    if k < points.len() {
-                        let p = Vec3::new(xf * z, yf * z, z);
-                        points[k] = if identity { p } else { map.apply(p) };
-                        pixels[k] = (base + col) as u32;
-                    }
-                    k += (z > 0.0) as usize;
-                }
+        // Branch-free compaction: every pixel writes at the cursor, which moves on only for
+        // pixels with depth.
+        let mut k = 0usize;
+        let (points, pixels) = (&mut cloud.points[..], &mut cloud.pixels[..]);
+        for (row, (row_z, &yf)) in depth_m.chunks(w).zip(&self.y_factor).enumerate() {
+            let base = row * w;
+            for (col, (&z, &xf)) in row_z.iter().zip(&self.x_factor).enumerate() {
+                let p = Vec3::new(xf * z, yf * z, z);
+                points[k] = if identity { p } else { map.apply(p) };
+                pixels[k] = (base + col) as u32;
+                k += (z > 0.0) as usize;
             }
-        });
+        }
+        cloud.points.truncate(k);
+        cloud.pixels.truncate(k);
     }
 }
-
-/// Rows per band of parallel back-projection.
-const CLOUD_ROWS: usize = 32;
 
 /// A point cloud whose points remember the pixel they came from.
 ///
