@@ -32,7 +32,11 @@ pub mod scenario;
 pub mod scene;
 pub mod sensor;
 
+pub mod execution;
 pub mod judge;
 pub mod report;
 
 pub mod cli;
+pub mod commands;
+pub mod harness;
+pub mod trial;

@@ -3,5 +3,9 @@
 //! Topic modules live in folders (`tests/robot/mod.rs`): a file directly under `tests/` would
 //! also be built and run as a test binary of its own.
 
+mod assets;
+mod cli;
+mod execution;
 mod robot;
+mod scenario;
 mod sensor;

@@ -1,9 +1,11 @@
 //! Reports: trial records, `trials.jsonl`, summaries, statistics.
 
 pub mod jsonl;
+pub mod output;
 pub mod record;
 pub mod stats;
 pub mod summary;
+pub mod svg;
 
 pub use record::{PhaseRecord, TrialRecord};
 pub use summary::{RunInfo, Summary, summarize};
