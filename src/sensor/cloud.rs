@@ -67,13 +67,16 @@ impl RayGrid {
         let map = Affine::from_pose(target_from_camera);
         // Branch-free compaction: every pixel writes at the cursor, which moves on only for
         // pixels with depth.
+        // In the target frame a pixel's point is z * (xf * m.x + yf * m.y + m.z) + t, whose
+        // last two terms are fixed along a row.
         let mut k = 0usize;
         let (points, pixels) = (&mut cloud.points[..], &mut cloud.pixels[..]);
         for (row, (row_z, &yf)) in depth_m.chunks(w).zip(&self.y_factor).enumerate() {
             let base = row * w;
+            let row_ray = map.m.y_axis * yf + map.m.z_axis;
             for (col, (&z, &xf)) in row_z.iter().zip(&self.x_factor).enumerate() {
-                let p = Vec3::new(xf * z, yf * z, z);
-                points[k] = if identity { p } else { map.apply(p) };
+                points[k] =
+                    if identity { Vec3::new(xf * z, yf * z, z) } else { (map.m.x_axis * xf + row_ray) * z + map.t };
                 pixels[k] = (base + col) as u32;
                 k += (z > 0.0) as usize;
             }
