@@ -8,3 +8,4 @@ mod cli;
 mod execution;
 mod robot;
 mod scenario;
+mod sensor;
