@@ -36,6 +36,29 @@ pub enum Command {
     Gate(GateArgs),
     /// Time the harness: medians over repeated runs, with the peers' figures beside them.
     Bench(BenchArgs),
+    /// Render a trial's settled scene from the observation pose: RGB, depth, segmentation,
+    /// point cloud and camera files.
+    Render(RenderArgs),
+}
+
+/// Arguments of `graspbench render`.
+#[derive(Debug, Args)]
+pub struct RenderArgs {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// The trial to render.
+    #[arg(long, default_value_t = 0)]
+    pub trial: usize,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Render without the sensor noise model.
+    #[arg(long)]
+    pub no_noise: bool,
+    /// The output folder: rgb.png, depth.png (16-bit mm), seg.png, cloud.ply, camera.json,
+    /// and depth_vis.png, seg_vis.png for looking at.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 /// What `graspbench bench` times.
@@ -43,6 +66,8 @@ pub enum Command {
 pub enum BenchTarget {
     /// 480 physics steps: the peer scene with and without the arm, a paper-table4 grasp.
     Physics,
+    /// RGB + depth + segmentation frames, back-projection, noise, the cloud pipeline.
+    Render,
 }
 
 /// Arguments of `graspbench bench`.
@@ -165,6 +190,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Merge(args) => commands::merge::run(&args),
         Command::Gate(args) => commands::gate::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
+        Command::Render(args) => commands::render::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,7 +12,8 @@ use crate::math::{Pose3, Quat, Vec3};
 use crate::perception::grasp::gripper_model::GripperModel;
 use crate::robot::{ArmJoints, Robot};
 use crate::scenario::{LoadedScenario, PlanObject, TrialPlan, make_plan};
-use crate::scene::{LinkSurfaces, ObjectAsset, Scene, build_scene, robot_link_specs};
+use crate::scene::view::MeshCache;
+use crate::scene::{LinkSpec, LinkSurfaces, ObjectAsset, Scene, build_scene, robot_link_specs};
 
 /// A scenario with everything its trials need, loaded once and shared by all trials.
 pub struct Harness {
@@ -34,6 +35,10 @@ pub struct Harness {
     pub q_observe: ArmJoints,
     /// The gripper's collision geometry, for grasp checks.
     pub gripper: GripperModel,
+    /// The robot's links at the observation pose with the fingers open, built once.
+    pub links: Vec<LinkSpec>,
+    /// Render meshes of the objects and the robot, prepared once.
+    pub meshes: MeshCache,
 }
 
 impl Harness {
@@ -80,33 +85,45 @@ impl Harness {
             Vec3::from_array(s.robot.base_position_m),
             Quat::from_rotation_z(s.robot.base_yaw_deg.to_radians()),
         );
+        // The image's long side (its x axis) points at the robot, so that the wide colour field
+        // of view (69 deg) spans the table's depth and the narrow one (42 deg) its width.
         let towards_robot =
             (world_from_base.translation - Vec3::from_array(s.observation.look_at_m)).normalize_or_zero();
+        let image_down = Vec3::Z.cross(towards_robot);
         let camera = camera_look_at(
             Vec3::from_array(s.observation.camera_position_m),
             Vec3::from_array(s.observation.look_at_m),
-            towards_robot,
+            image_down,
         );
         let q_observe = observation_configuration(&robot, world_from_base, camera).map_err(|e| {
             InputError::new(&scenario.path, "observation", format!("the arm cannot put its camera there: {e}"))
         })?;
         let gripper = GripperModel::from_robot(&robot);
-        Ok(Self { scenario, seed, catalog, assets, plans, robot, world_from_base, q_observe, gripper })
-    }
-
-    /// Builds the world of a trial: the objects at their drop poses (not yet settled) and the
-    /// robot at the observation pose with its fingers open.
-    pub fn build_scene(&self, plan: &TrialPlan) -> Result<Scene, InputError> {
-        let s = &self.scenario.scenario;
-        let objects: Vec<_> = plan.placements.iter().map(|p| (self.assets[&p.object].clone(), p.clone())).collect();
-        let open = vec![self.gripper.max_per_finger_m as f64; self.robot.setup.finger_joints.len()];
-        let q = self.robot.joint_vector(&self.q_observe, &open);
+        let open = vec![gripper.max_per_finger_m as f64; robot.setup.finger_joints.len()];
+        let q = robot.joint_vector(&q_observe, &open);
         let surfaces = LinkSurfaces {
             pad_friction: s.gripper.pad_friction,
             body_friction: s.gripper.body_friction,
             grip_force_n: s.gripper.grip_force_n,
         };
-        let links = robot_link_specs(&self.robot, self.world_from_base, &q, &surfaces)?;
-        Ok(build_scene(&s.physics, &s.table, &objects, s.placement.drop_height_m, &links))
+        let links = robot_link_specs(&robot, world_from_base, &q, &surfaces)?;
+        let mut meshes = MeshCache::default();
+        for a in assets.values() {
+            meshes.add(&a.visual);
+        }
+        for l in &links {
+            for (mesh, _, _) in &l.visuals {
+                meshes.add(mesh);
+            }
+        }
+        Ok(Self { scenario, seed, catalog, assets, plans, robot, world_from_base, q_observe, gripper, links, meshes })
+    }
+
+    /// Builds the world of a trial: the objects at their drop poses (not yet settled) and the
+    /// robot at the observation pose with its fingers open.
+    pub fn build_scene(&self, plan: &TrialPlan) -> Scene {
+        let s = &self.scenario.scenario;
+        let objects: Vec<_> = plan.placements.iter().map(|p| (self.assets[&p.object].clone(), p.clone())).collect();
+        build_scene(&s.physics, &s.table, &objects, s.placement.drop_height_m, &self.links)
     }
 }

@@ -14,7 +14,9 @@ use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
 use crate::report::{PhaseRecord, TrialRecord};
 use crate::rng::{Stream, trial_rng};
 use crate::scenario::TrialPlan;
+use crate::scene::view::render_scene;
 use crate::scene::{Scene, settle};
+use crate::sensor::{Camera, Frame, Renderer};
 
 /// Where the target's mask comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -73,6 +75,8 @@ pub struct Perception {
 pub trait TrialObserver {
     /// After settling, before anything moves.
     fn settled(&mut self, _scene: &Scene, _driver: &ArmDriver) {}
+    /// The camera's frame at the observation pose (with sensor noise) and the camera.
+    fn observed(&mut self, _frame: &Frame, _camera: &Camera) {}
     /// The candidates on the target and the index of the one executed.
     fn grasps(&mut self, _candidates: &[Grasp], _chosen: Option<usize>) {}
     /// After every physics step of the execution.
@@ -138,10 +142,7 @@ fn trial_body(
 ) -> Verdict {
     let s = &harness.scenario.scenario;
     let t = Instant::now();
-    let mut scene = match harness.build_scene(plan) {
-        Ok(scene) => scene,
-        Err(e) => return error(e.to_string()),
-    };
+    let mut scene = harness.build_scene(plan);
     let report = settle(&mut scene, s.placement.settle_max_s, &s.placement);
     timings.insert("settle".into(), ms(t));
     record.phases.push(PhaseRecord { name: "settle".into(), start_s: 0.0, end_s: scene.time_s });
@@ -151,9 +152,37 @@ fn trial_body(
     let mut driver = ArmDriver::new(&harness.robot, &scene, harness.world_from_base, harness.q_observe);
     observer.settled(&scene, &driver);
 
+    // Observation: the eye-in-hand camera's RGB-D frame, with the sensor noise of the scenario.
+    let t = Instant::now();
+    let camera = match s.camera.camera(driver.world_from_camera(&harness.q_observe)) {
+        Ok(c) => c,
+        Err(e) => return error(format!("camera: {e:?}")),
+    };
+    let view = render_scene(&scene, &harness.meshes, s.camera.lighting);
+    let mut noise_rng = trial_rng(harness.seed, plan.index as u64, Stream::SensorNoise);
+    let frame = Renderer::new().capture(&view, &camera, &s.camera.noise, &mut noise_rng);
+    timings.insert("render".into(), ms(t));
+    observer.observed(&frame, &camera);
+
     // Grounding: which object the instruction means.
     let target = match perception.grounding {
-        Grounding::Oracle => scene.object_index(&plan.target).expect("the plan's target is in the scene"),
+        Grounding::Oracle => {
+            // The ground-truth mask of the target; a target the camera does not see is not found.
+            let target = scene.object_index(&plan.target).expect("the plan's target is in the scene");
+            let id = scene.objects[target].instance_id;
+            let visible = frame.seg.iter().filter(|&&s| s == id).count();
+            if visible == 0 {
+                return Verdict::failure(
+                    FailureKind::NoTarget,
+                    Evidence {
+                        phase: Some("grounding".into()),
+                        detail: Some("the target is not in view".into()),
+                        ..Default::default()
+                    },
+                );
+            }
+            target
+        }
         Grounding::Learned => {
             return error("grounding `learned` needs the vision-language model (issue 7), not built yet".into());
         }

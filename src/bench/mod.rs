@@ -2,6 +2,7 @@
 //! measured on this kind of machine beside them.
 
 pub mod physics;
+pub mod render;
 pub mod row;
 
-pub use row::{BenchRow, markdown_table, time_runs};
+pub use row::{BenchRow, markdown_table, time_runs, time_with_setup};

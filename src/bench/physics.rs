@@ -6,7 +6,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::row::{BenchRow, time_runs};
+use super::row::{BenchRow, time_with_setup};
 use crate::execution::observe::HOME_RAD;
 use crate::execution::{ArmDriver, ExecutionSettings, execute, plan_grasp};
 use crate::geometry::{Material, TriMesh};
@@ -106,8 +106,9 @@ fn run_peer(scene: &mut Scene, robot: Option<(&Robot, ArmJoints)>) {
 /// The peer-scene rows: objects only, and with the KR5.
 pub fn bench_peer(robot: &Robot, warmup: usize, runs: usize) -> Vec<BenchRow> {
     let target = peer_target(robot);
-    let objects = time_runs(warmup, runs, || peer_scene(None), |mut s| run_peer(&mut s, None));
-    let arm = time_runs(warmup, runs, || peer_scene(Some(robot)), |mut s| run_peer(&mut s, Some((robot, target))));
+    let objects = time_with_setup(warmup, runs, || peer_scene(None), |mut s| run_peer(&mut s, None));
+    let arm =
+        time_with_setup(warmup, runs, || peer_scene(Some(robot)), |mut s| run_peer(&mut s, Some((robot, target))));
     vec![
         BenchRow::from_samples("peer scene: 480 steps, 4 objects", 0, 0, 0, objects),
         BenchRow::from_samples("peer scene: 480 steps, 4 objects + KR5 ramped over the table", 0, 0, 0, arm),
@@ -120,7 +121,7 @@ pub fn bench_paper_grasp(harness: &Harness, index: usize, warmup: usize, runs: u
     let s = &harness.scenario.scenario;
     let plan = &harness.plans[index];
     let prepared = || {
-        let mut scene = harness.build_scene(plan).expect("the scenario's scene builds");
+        let mut scene = harness.build_scene(plan);
         settle(&mut scene, s.placement.settle_max_s, &s.placement);
         let target = scene.object_index(&plan.target).expect("target in scene");
         let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);

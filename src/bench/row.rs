@@ -53,9 +53,15 @@ impl BenchRow {
     }
 }
 
+/// Times `f`, `warmup` untimed and `runs` timed times; returns the milliseconds of each timed
+/// run.
+pub fn time_runs(warmup: usize, runs: usize, mut f: impl FnMut()) -> Vec<f64> {
+    time_with_setup(warmup, runs, || (), |()| f())
+}
+
 /// Runs `setup` then times `body` on its output, `warmup` untimed and `runs` timed times;
-/// returns the milliseconds of each timed run.
-pub fn time_runs<S, T>(
+/// returns the milliseconds of each timed run (the setup is not timed).
+pub fn time_with_setup<S, T>(
     warmup: usize,
     runs: usize,
     mut setup: impl FnMut() -> S,

@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use crate::bench::physics::{bench_paper_grasp, bench_peer};
+use crate::bench::render::render_suite;
 use crate::bench::{BenchRow, markdown_table};
 use crate::cli::{BenchArgs, BenchTarget};
 use crate::harness::Harness;
@@ -12,6 +13,15 @@ use crate::robot::Robot;
 /// The peers' medians on this kind of machine (2 cores, no GPU), ms: pybullet, MuJoCo.
 const PEERS_PHYSICS: [(&str, f64, f64); 2] =
     [("480 physics steps, 4 objects", 11.2, 7.0), ("480 physics steps, 4 objects + 7-DoF arm", 28.8, 9.4)];
+
+/// The peers' rendering medians on this kind of machine, ms: pybullet (TinyRenderer), MuJoCo
+/// (llvmpipe, 2 threads).
+const PEERS_RENDER: [(&str, f64, f64); 4] = [
+    ("RGB + depth 640x480, objects", 71.2, 13.9),
+    ("RGB + depth 640x480, with arm", 108.5, 21.0),
+    ("RGB + depth 320x240, objects", 15.4, 5.6),
+    ("depth -> point cloud 640x480", 0.70, 0.74),
+];
 
 /// Runs the command.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
@@ -24,12 +34,23 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             rows.push(bench_paper_grasp(&harness, 0, 1, args.runs.min(7)));
             rows
         }
+        BenchTarget::Render => {
+            let robot = Robot::load(Path::new("assets/robots/kr5_ag95.toml"))?;
+            let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
+            render_suite(&robot, &harness, args.runs)
+        }
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
         return Ok(());
     }
     print!("{}", markdown_table(&rows));
+    if args.target == BenchTarget::Render {
+        println!("\npeers on this kind of machine (shared/DESIGN.md), median ms:");
+        for (what, pybullet, mujoco) in PEERS_RENDER {
+            println!("  {what}: pybullet {pybullet}, MuJoCo {mujoco}");
+        }
+    }
     if args.target == BenchTarget::Physics {
         println!("\npeers on this kind of machine (shared/DESIGN.md), median ms:");
         for (what, pybullet, mujoco) in PEERS_PHYSICS {

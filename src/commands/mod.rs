@@ -5,6 +5,7 @@ pub mod assets;
 pub mod bench;
 pub mod gate;
 pub mod merge;
+pub mod render;
 pub mod run;
 pub mod settle;
 mod shard;

@@ -21,11 +21,11 @@ pub fn run(args: &SettleArgs) -> anyhow::Result<()> {
         selected
             .par_iter()
             .map(|&i| {
-                let mut scene = harness.build_scene(&harness.plans[i])?;
-                Ok((i, settle(&mut scene, s.placement.settle_max_s, &s.placement)))
+                let mut scene = harness.build_scene(&harness.plans[i]);
+                (i, settle(&mut scene, s.placement.settle_max_s, &s.placement))
             })
-            .collect::<Result<Vec<_>, crate::error::InputError>>()
-    })?;
+            .collect::<Vec<_>>()
+    });
     let mut failed = 0;
     let mut worst_penetration: f32 = 0.0;
     let mut slowest: f32 = 0.0;

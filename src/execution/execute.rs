@@ -231,7 +231,7 @@ fn run_phases(
 
     // Pregrasp: open the fingers and move point to point.
     run.begin("pregrasp");
-    run.gripper.hold(run.scene, planned.open_per_finger_m);
+    run.driver.open_fingers_to(planned.open_per_finger_m as f64);
     let start = run.driver.q();
     let limits: Vec<f64> = robot.ik.limits.iter().map(|l| l.velocity).collect();
     let transfer = JointTrajectory::new(&start, &planned.q_pregrasp, &limits, velocity_scale, Profile::default());
@@ -271,6 +271,7 @@ fn run_phases(
 
     // Close with the limited force until the fingers stop.
     run.begin("close");
+    run.driver.release_fingers(run.scene);
     run.gripper.close(run.scene);
     let max_steps = (gripper_spec.close_timeout_s as f64 / dt).ceil() as usize;
     let stall_steps = (STALL_HOLD_S as f64 / dt).ceil() as usize;

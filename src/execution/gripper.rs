@@ -19,8 +19,6 @@ use crate::scene::Scene;
 /// Damping gain of the closing velocity motor, N s/m: high, so that the motor saturates at its
 /// force limit as soon as the finger is blocked.
 const CLOSE_DAMPING: f32 = 1.0e4;
-/// Stiffness (N/m) and damping (N s/m) of the position servo holding open fingers.
-const HOLD_GAINS: (f32, f32) = (5.0e4, 6.0e2);
 
 /// One finger: its scene link and joint.
 #[derive(Clone, Copy, Debug)]
@@ -52,15 +50,6 @@ impl Gripper {
     /// Scene link indices of the two fingers.
     pub fn finger_links(&self) -> [usize; 2] {
         [self.first.link, self.second.link]
-    }
-
-    /// Holds both fingers at `per_finger_m` of opening each.
-    pub fn hold(&mut self, scene: &mut Scene, per_finger_m: f32) {
-        for f in [self.first, self.second] {
-            let j = &mut scene.world.impulse_joints.get_mut(f.joint, true).expect("finger joint").data;
-            j.set_motor_position(JointAxis::LinX, per_finger_m, HOLD_GAINS.0, HOLD_GAINS.1);
-            j.set_motor_max_force(JointAxis::LinX, self.force_n);
-        }
     }
 
     /// Starts closing both fingers with the grip force.

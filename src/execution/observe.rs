@@ -10,10 +10,10 @@ use crate::robot::{ArmJoints, IkError, Robot};
 pub const HOME_RAD: ArmJoints = [0.0, -FRAC_PI_2, FRAC_PI_2, 0.0, FRAC_PI_2, 0.0];
 
 /// The world pose of a camera at `position` whose optical axis (z) points at `look_at`, with
-/// the image's down direction (y) towards the robot (`towards_robot`, a world direction).
-pub fn camera_look_at(position: Vec3, look_at: Vec3, towards_robot: Vec3) -> Pose3 {
+/// the image's down direction (y) as close to `image_down` (a world direction) as it can be.
+pub fn camera_look_at(position: Vec3, look_at: Vec3, image_down: Vec3) -> Pose3 {
     let z = (look_at - position).normalize();
-    let mut y = towards_robot - z * towards_robot.dot(z);
+    let mut y = image_down - z * image_down.dot(z);
     if y.length_squared() < 1e-8 {
         y = z.any_orthonormal_vector();
     }

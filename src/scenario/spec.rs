@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{InputError, parse_toml, read_text};
 use crate::geometry::{Material, Texture};
+use crate::sensor::CameraConfig;
 
 /// One experiment: the world, the trials and how they are observed.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -43,6 +44,10 @@ pub struct Scenario {
     /// Where the eye-in-hand camera looks from before a grasp (default: see [`Observation`]).
     #[serde(default)]
     pub observation: Observation,
+    /// The camera: resolution, intrinsics, sensor noise, lights (default: the D435i colour
+    /// camera at 640x480 with its noise model on; see [`CameraConfig`]).
+    #[serde(default)]
+    pub camera: CameraConfig,
     /// Physics engine settings (default: see [`Physics`]).
     #[serde(default)]
     pub physics: Physics,
@@ -641,6 +646,7 @@ impl LoadedScenario {
         if !positive(ph.gravity_m_s2) {
             return err("physics.gravity_m_s2", "expected a positive gravity".into());
         }
+        s.camera.validate_in(file, "camera")?;
         let g = &s.gripper;
         if !(45.0..=160.0).contains(&g.grip_force_n) {
             return err(

@@ -40,7 +40,8 @@ pub enum LinkMotion {
     /// Driven along the planned joint trajectory, as a stiff position-controlled industrial
     /// arm is: a kinematic body.
     Kinematic,
-    /// A finger: a dynamic body on a force-limited prismatic joint to its palm.
+    /// A finger: a body on a force-limited prismatic joint to its palm, held (kinematic)
+    /// until the gripper closes, then dynamic.
     Finger(FingerJoint),
 }
 
@@ -86,6 +87,8 @@ pub struct LinkSpec {
     pub friction: f32,
     /// How it moves.
     pub motion: LinkMotion,
+    /// Whether it is the robot's root link (its base, which never moves).
+    pub is_root: bool,
 }
 
 /// Stiffness (N/m) and damping (N s/m) of the position servo holding an idle finger.
@@ -171,10 +174,14 @@ pub fn build_scene(
 
     let mut scene_links: Vec<SceneLink> = Vec::with_capacity(links.len());
     for (k, link) in links.iter().enumerate() {
+        // Fingers start held by the gripper's mechanism (kinematic); the arm driver hands them
+        // to the physics when the gripper closes. They never sleep: a sleeping finger stops
+        // pressing (its contacts leave the solver) and ignores new motor targets.
         let builder = match &link.motion {
+            // The robot's base is bolted down: a fixed body, which costs nothing per step.
+            LinkMotion::Kinematic if link.is_root => RigidBodyBuilder::fixed(),
             LinkMotion::Kinematic => RigidBodyBuilder::kinematic_position_based(),
-            // Fingers never sleep: a sleeping body ignores new motor targets.
-            LinkMotion::Finger(_) => RigidBodyBuilder::dynamic().can_sleep(false),
+            LinkMotion::Finger(_) => RigidBodyBuilder::kinematic_position_based().can_sleep(false),
         };
         let body = world.bodies.insert(builder.pose(link.world_from_link));
         let member = match link.group {
@@ -230,6 +237,9 @@ pub fn build_scene(
             .motor_model(MotorModel::ForceBased)
             .motor_position(q, FINGER_HOLD_GAINS.0, FINGER_HOLD_GAINS.1)
             .motor_max_force(f.max_force_n);
+        let mut joint: GenericJoint = joint.into();
+        // Off while the finger is held (kinematic): Rapier would still solve it every step.
+        joint.set_enabled(false);
         scene_links[k].joint = Some(world.impulse_joints.insert(palm, scene_links[k].body, joint, true));
     }
 

@@ -7,6 +7,7 @@ pub mod robot_links;
 #[allow(clippy::module_inception)]
 pub mod scene;
 pub mod settle;
+pub mod view;
 
 pub use build::{FingerJoint, LinkGroup, LinkMotion, LinkSpec, build_scene};
 pub use object::{ObjectAsset, SceneObject};

@@ -100,6 +100,7 @@ pub fn robot_link_specs(
             group,
             friction,
             motion,
+            is_root: model.parent_joint_of(i).is_none(),
         });
     }
     Ok(specs)

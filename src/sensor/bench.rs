@@ -9,10 +9,9 @@
 //! the table to a flange at about (0.14, 0, 0.31), about 15k triangles in all.
 
 use std::sync::Arc;
-use std::time::Instant;
 
-use serde::Serialize;
-
+pub use crate::bench::markdown_table;
+use crate::bench::{BenchRow, time_runs};
 use crate::geometry::{Aabb, Material, Texture, TriMesh};
 use crate::math::{Pose3, Quat, Vec3};
 
@@ -20,29 +19,6 @@ use super::{
     Camera, Frame, Intrinsics, Lighting, NoiseConfig, NormalOptions, PointCloud, RayGrid, RenderItem, RenderMesh,
     RenderScene, Renderer, apply_noise, estimate_normals, voxel_downsample,
 };
-
-/// Timing of one benchmark row.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct BenchRow {
-    /// What was timed.
-    pub name: String,
-    /// Image width.
-    pub width: u32,
-    /// Image height.
-    pub height: u32,
-    /// Triangles in the scene (0 for back-projection).
-    pub triangles: usize,
-    /// Timed runs (after the warm-up runs).
-    pub runs: usize,
-    /// Median milliseconds per run.
-    pub median_ms: f64,
-    /// Fastest run, milliseconds.
-    pub min_ms: f64,
-    /// Slowest run, milliseconds.
-    pub max_ms: f64,
-    /// rayon threads used.
-    pub threads: usize,
-}
 
 /// Instance ids of the peer scene.
 pub mod ids {
@@ -189,42 +165,6 @@ fn add_stand_in_arm(scene: &mut RenderScene) {
     }
 }
 
-fn stats(name: &str, width: u32, height: u32, triangles: usize, mut ms: Vec<f64>) -> BenchRow {
-    ms.sort_by(f64::total_cmp);
-    let n = ms.len();
-    let median = if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        ms[n / 2]
-    } else {
-        0.5 * (ms[n / 2 - 1] + ms[n / 2])
-    };
-    BenchRow {
-        name: name.into(),
-        width,
-        height,
-        triangles,
-        runs: n,
-        median_ms: median,
-        min_ms: ms.first().copied().unwrap_or(f64::NAN),
-        max_ms: ms.last().copied().unwrap_or(f64::NAN),
-        threads: rayon::current_num_threads(),
-    }
-}
-
-fn time_runs(warmup: usize, runs: usize, mut f: impl FnMut()) -> Vec<f64> {
-    for _ in 0..warmup {
-        f();
-    }
-    (0..runs)
-        .map(|_| {
-            let t = Instant::now();
-            f();
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect()
-}
-
 /// Median time of one RGB + depth + segmentation frame of the peer scene (shadows on).
 pub fn bench_render(width: u32, height: u32, with_arm: bool, warmup: usize, runs: usize) -> BenchRow {
     let scene = peer_scene(with_arm);
@@ -233,7 +173,7 @@ pub fn bench_render(width: u32, height: u32, with_arm: bool, warmup: usize, runs
     let mut frame = Frame::new(width, height);
     let ms = time_runs(warmup, runs, || renderer.render_into(&scene, &camera, &mut frame));
     let what = if with_arm { "render rgb+depth+seg, objects + arm" } else { "render rgb+depth+seg, objects" };
-    stats(what, width, height, scene.triangle_count(), ms)
+    BenchRow::from_samples(what, width, height, scene.triangle_count(), ms)
 }
 
 /// Median time of depth -> point cloud (valid pixels, with pixel indices) in the camera frame
@@ -247,7 +187,7 @@ pub fn bench_backproject(width: u32, height: u32, world: bool, warmup: usize, ru
     let pose = if world { camera.world_from_camera } else { Pose3::IDENTITY };
     let ms = time_runs(warmup, runs, || rays.backproject_into(&frame.depth_m, &pose, &mut cloud));
     let what = if world { "depth -> cloud, world frame" } else { "depth -> cloud, camera frame" };
-    stats(what, width, height, 0, ms)
+    BenchRow::from_samples(what, width, height, 0, ms)
 }
 
 /// Median time of the default sensor model on a 640x480 frame of the peer scene.
@@ -262,7 +202,7 @@ pub fn bench_noise(width: u32, height: u32, warmup: usize, runs: usize) -> Bench
         frame.rgb.copy_from_slice(&clean.rgb);
         apply_noise(&mut frame, &noise, &mut rng);
     });
-    stats("sensor noise (depth, edges, rgb, exposure)", width, height, 0, ms)
+    BenchRow::from_samples("sensor noise (depth, edges, rgb, exposure)", width, height, 0, ms)
 }
 
 /// Median time of the cloud a grasp detector starts from: world-frame back-projection, the
@@ -279,7 +219,7 @@ pub fn bench_cloud_pipeline(width: u32, height: u32, warmup: usize, runs: usize)
         let mut down = voxel_downsample(&cloud, 0.004);
         estimate_normals(&mut down, &NormalOptions::default(), camera.position());
     });
-    stats("cloud: world, crop, 4 mm voxels, normals", width, height, 0, ms)
+    BenchRow::from_samples("cloud: world, crop, 4 mm voxels, normals", width, height, 0, ms)
 }
 
 /// The rows of `graspbench bench render`: 640x480 and 320x240 with and without the arm,
@@ -297,18 +237,4 @@ pub fn render_suite(runs: usize) -> Vec<BenchRow> {
         bench_noise(640, 480, warmup, runs),
         bench_cloud_pipeline(640, 480, warmup, runs.min(21)),
     ]
-}
-
-/// The rows as a Markdown table.
-pub fn markdown_table(rows: &[BenchRow]) -> String {
-    let mut s = String::from(
-        "| what | size | triangles | median ms | min ms | max ms | runs | threads |\n|---|---|---:|---:|---:|---:|---:|---:|\n",
-    );
-    for r in rows {
-        s.push_str(&format!(
-            "| {} | {}x{} | {} | {:.2} | {:.2} | {:.2} | {} | {} |\n",
-            r.name, r.width, r.height, r.triangles, r.median_ms, r.min_ms, r.max_ms, r.runs, r.threads
-        ));
-    }
-    s
 }

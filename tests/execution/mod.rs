@@ -95,7 +95,7 @@ fn a_top_down_grasp_lifts_the_can() {
     let e = run(&robot, &mut scene, q_obs, 0, &grasp, &gripper);
     assert!(e.verdict.success, "{:?}", e.verdict);
     let lift = e.verdict.evidence.final_height_m.unwrap();
-    assert!(lift > 0.14, "lifted {lift}");
+    assert!(lift > 0.14, "lifted {lift}: {:?} {:?}", e.verdict.evidence, e.phases);
     let names: Vec<&str> = e.phases.iter().map(|p| p.name.as_str()).collect();
     assert_eq!(names, ["pregrasp", "approach", "close", "lift", "hold"]);
 }

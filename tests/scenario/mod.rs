@@ -13,7 +13,7 @@ fn paper_scenes_settle_on_the_table() {
     let s = &h.scenario.scenario;
     // Every 12th scene: ten of them, two per group on average; the command checks all.
     for i in (0..h.plans.len()).step_by(12) {
-        let mut scene = h.build_scene(&h.plans[i]).unwrap();
+        let mut scene = h.build_scene(&h.plans[i]);
         let report = settle(&mut scene, s.placement.settle_max_s, &s.placement);
         assert!(report.ok(), "trial {i}: {}", report.problems());
         for o in &report.objects {

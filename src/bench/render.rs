@@ -1,0 +1,77 @@
+//! `graspbench bench render`: median ms per RGB + depth + segmentation frame of (a) a settled
+//! paper-table4 scene from the observation pose and (b) the peer scene with the KR5 reaching
+//! over the table, at 640x480 and 320x240; plus the peers' objects-only scene, back-projection,
+//! the noise model and the cloud pipeline.
+
+use super::physics::{peer_scene, peer_target};
+use super::row::{BenchRow, time_runs};
+use crate::execution::ArmDriver;
+use crate::execution::observe::HOME_RAD;
+use crate::harness::Harness;
+use crate::robot::{ArmJoints, Robot};
+use crate::scene::settle;
+use crate::scene::view::{MeshCache, render_scene};
+use crate::sensor::{self, Camera, Frame, Lighting, RenderScene, Renderer};
+
+fn time_frames(name: &str, scene: &RenderScene, camera: &Camera, warmup: usize, runs: usize) -> BenchRow {
+    let mut renderer = Renderer::new();
+    let mut frame = Frame::new(camera.intrinsics.width, camera.intrinsics.height);
+    let ms = time_runs(warmup, runs, || renderer.render_into(scene, camera, &mut frame));
+    BenchRow::from_samples(name, camera.intrinsics.width, camera.intrinsics.height, scene.triangle_count(), ms)
+}
+
+/// The peer scene with the KR5 at the peers' pose over the table, objects settled.
+pub fn kr5_peer_view(robot: &Robot) -> RenderScene {
+    let target: ArmJoints = peer_target(robot);
+    let mut scene = peer_scene(Some(robot));
+    let mut driver = ArmDriver::new(
+        robot,
+        &scene,
+        crate::math::Pose3::from_translation(crate::math::Vec3::new(-0.65, 0.0, 0.0)),
+        HOME_RAD,
+    );
+    for k in 0..480 {
+        let s = (k as f64 / 240.0).min(1.0);
+        let q: ArmJoints = std::array::from_fn(|i| HOME_RAD[i] + (target[i] - HOME_RAD[i]) * s);
+        driver.command(&mut scene, q);
+        scene.step();
+    }
+    let mut meshes = MeshCache::default();
+    meshes.add_scene(&scene);
+    render_scene(&scene, &meshes, Lighting::default())
+}
+
+/// A settled paper-table4 scene (trial `index`) and the camera at the observation pose.
+pub fn paper_view(harness: &Harness, index: usize, width: u32, height: u32) -> (RenderScene, Camera) {
+    let s = &harness.scenario.scenario;
+    let mut scene = harness.build_scene(&harness.plans[index]);
+    settle(&mut scene, s.placement.settle_max_s, &s.placement);
+    let driver = ArmDriver::new(&harness.robot, &scene, harness.world_from_base, harness.q_observe);
+    let mut config = s.camera;
+    let k = config.intrinsics().expect("the scenario's camera is valid").scaled_to(width, height);
+    config.width = width;
+    config.height = height;
+    let mut camera = config.camera(driver.world_from_camera(&harness.q_observe)).expect("valid camera");
+    camera.intrinsics = k;
+    (render_scene(&scene, &harness.meshes, s.camera.lighting), camera)
+}
+
+/// Every row of `graspbench bench render`.
+pub fn render_suite(robot: &Robot, harness: &Harness, runs: usize) -> Vec<BenchRow> {
+    let warmup = 5;
+    let kr5 = kr5_peer_view(robot);
+    let objects = sensor::bench::peer_scene(false);
+    let mut rows = Vec::new();
+    for (w, h) in [(640, 480), (320, 240)] {
+        let camera = sensor::bench::peer_camera(w, h);
+        rows.push(time_frames("peer scene, objects", &objects, &camera, warmup, runs));
+        rows.push(time_frames("peer scene, objects + KR5 over the table", &kr5, &camera, warmup, runs));
+        let (paper, camera) = paper_view(harness, 0, w, h);
+        rows.push(time_frames("paper-table4 trial 0 from the observation pose", &paper, &camera, warmup, runs));
+    }
+    rows.push(sensor::bench::bench_backproject(640, 480, false, warmup, runs));
+    rows.push(sensor::bench::bench_backproject(640, 480, true, warmup, runs));
+    rows.push(sensor::bench::bench_noise(640, 480, warmup, runs));
+    rows.push(sensor::bench::bench_cloud_pipeline(640, 480, warmup, runs.min(21)));
+    rows
+}
