@@ -10,13 +10,14 @@ use crate::execution::{ArmDriver, ExecutionSettings, execute, plan_grasp};
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind, Verdict};
 use crate::perception::grasp::Grasp;
+use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, analytic_grasps};
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
 use crate::report::{PhaseRecord, TrialRecord};
 use crate::rng::{Stream, trial_rng};
 use crate::scenario::TrialPlan;
 use crate::scene::view::render_scene;
 use crate::scene::{Scene, settle};
-use crate::sensor::{Camera, Frame, Renderer};
+use crate::sensor::{Camera, Frame, PointCloud, RayGrid, Renderer};
 
 /// Where the target's mask comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -164,14 +165,14 @@ fn trial_body(
     timings.insert("render".into(), ms(t));
     observer.observed(&frame, &camera);
 
-    // Grounding: which object the instruction means.
-    let target = match perception.grounding {
+    // Grounding: which object the instruction means, and its mask in the image.
+    let (target, target_mask) = match perception.grounding {
         Grounding::Oracle => {
             // The ground-truth mask of the target; a target the camera does not see is not found.
             let target = scene.object_index(&plan.target).expect("the plan's target is in the scene");
             let id = scene.objects[target].instance_id;
-            let visible = frame.seg.iter().filter(|&&s| s == id).count();
-            if visible == 0 {
+            let mask: Vec<bool> = frame.seg.iter().map(|&s| s == id).collect();
+            if !mask.contains(&true) {
                 return Verdict::failure(
                     FailureKind::NoTarget,
                     Evidence {
@@ -181,7 +182,7 @@ fn trial_body(
                     },
                 );
             }
-            target
+            (target, mask)
         }
         Grounding::Learned => {
             return error("grounding `learned` needs the vision-language model (issue 7), not built yet".into());
@@ -200,8 +201,22 @@ fn trial_body(
             };
             oracle_grasps(&scene, target, &harness.gripper, &params, &mut rng)
         }
+        GraspSource::Analytic => {
+            // The observed cloud only (rule 4): the noisy depth, the camera and the mask.
+            let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
+            let cloud =
+                PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera);
+            let observation =
+                CloudObservation { cloud: &cloud, target_mask: Some(&target_mask), viewpoint: camera.position() };
+            let params = AnalyticParams {
+                pregrasp_m: s.motion.pregrasp_m,
+                max_tilt_deg: s.motion.max_approach_tilt_deg,
+                ..Default::default()
+            };
+            analytic_grasps(&observation, &harness.gripper, &params, &mut rng)
+        }
         other => {
-            return error(format!("grasps `{}` are not built yet (issues 6 and 8)", other.name()));
+            return error(format!("grasps `{}` are not built yet (issue 8)", other.name()));
         }
     };
     timings.insert("grasps".into(), ms(t));

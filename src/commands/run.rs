@@ -34,8 +34,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.grounding == Grounding::Learned {
         bail!("--grounding learned needs the vision-language model (issue 7), not built yet: use --grounding oracle");
     }
-    if args.grasps != GraspSource::Oracle {
-        bail!("--grasps {} is not built yet (issues 6 and 8): use --grasps oracle", args.grasps.name());
+    if args.grasps == GraspSource::Learned {
+        bail!("--grasps learned needs the grasp model (issue 8), not built yet: use --grasps analytic or oracle");
     }
     let perception = Perception { grounding: args.grounding, grasps: args.grasps };
     let s = &harness.scenario.scenario;

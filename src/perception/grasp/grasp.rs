@@ -52,6 +52,19 @@ impl Grasp {
     pub fn closing_angle_to(&self, other: &Grasp) -> f32 {
         self.closing.dot(other.closing).abs().clamp(0.0, 1.0).acos()
     }
+
+    /// The angle of the rotation between two grasps' frames, radians in [0, pi], the smaller
+    /// of the two ways the fingers can be swapped (a turn of pi about the approach).
+    pub fn rotation_angle_to(&self, other: &Grasp) -> f32 {
+        let (a1, c1) = (self.approach.normalize(), self.closing.normalize());
+        let (a2, c2) = (other.approach.normalize(), other.closing.normalize());
+        let (b1, b2) = (a1.cross(c1), a2.cross(c2));
+        let aa = a1.dot(a2);
+        let rest = c1.dot(c2) + b1.dot(b2);
+        // trace(R1^T R2) = 1 + 2 cos(angle); the swap negates the closing and third axes.
+        let trace = aa + rest.abs();
+        ((trace - 1.0) * 0.5).clamp(-1.0, 1.0).acos()
+    }
 }
 
 #[cfg(test)]
@@ -75,5 +88,10 @@ mod tests {
         assert!((tcp.rotation * Vec3::Z - -Vec3::Z).length() < 1e-6);
         assert!((tcp.rotation * Vec3::Y - Vec3::X).length() < 1e-6);
         assert!((tcp.translation - g.center_m).length() < 1e-6);
+        // Swapping the fingers is the same grasp; a quarter turn about the approach is not.
+        let swapped = Grasp { closing: -Vec3::X, ..g };
+        assert!(g.rotation_angle_to(&swapped) < 1e-3);
+        let turned = Grasp { closing: Vec3::Y, ..g };
+        assert!((g.rotation_angle_to(&turned) - std::f32::consts::FRAC_PI_2).abs() < 1e-3);
     }
 }

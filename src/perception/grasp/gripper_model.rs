@@ -3,6 +3,7 @@
 
 use rapier3d::prelude::SharedShape;
 
+use crate::geometry::Aabb;
 use crate::math::{Pose3, Vec3, to_f32};
 use crate::robot::Robot;
 use crate::scene::robot_links::shared_shape;
@@ -95,6 +96,19 @@ impl GripperModel {
                     (p, SharedShape::round_cuboid(h.x, h.y, h.z, margin_m))
                 }
                 _ => (p, s),
+            })
+            .collect()
+    }
+
+    /// The bounding box of every shape in the tcp frame, each finger opened `per_finger_m`
+    /// and every box grown by `margin_m`: exact for the gripper's boxes, which are aligned
+    /// with the tcp frame. What model-free checks test points against.
+    pub fn aabbs_at(&self, per_finger_m: f32, margin_m: f32) -> Vec<Aabb> {
+        self.shapes_at(per_finger_m)
+            .iter()
+            .map(|(pose, shape)| {
+                let b = shape.compute_aabb(pose);
+                Aabb { min: b.mins - Vec3::splat(margin_m), max: b.maxs + Vec3::splat(margin_m) }
             })
             .collect()
     }

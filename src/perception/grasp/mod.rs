@@ -1,11 +1,17 @@
 //! Grasps: the GraspNet-convention grasp type, antipodal sampling, and the detectors.
 
+pub mod analytic;
 pub mod antipodal;
+pub mod cloud_collision;
 pub mod collision;
+pub mod friction;
 #[allow(clippy::module_inception)]
 pub mod grasp;
 pub mod gripper_model;
 pub mod oracle;
 pub mod pads;
+pub mod point_grid;
+pub mod surface_points;
+pub mod table_plane;
 
 pub use grasp::Grasp;

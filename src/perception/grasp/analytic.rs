@@ -1,0 +1,388 @@
+//! The analytic grasp detector (`--grasps analytic`): antipodal pinches on the observed point
+//! cloud, in the manner of GPD and PointNetGPD candidate generation, with no training.
+//!
+//! 1. The table: the dominant near-horizontal plane of the cloud ([`fit_table_plane`]); its
+//!    points leave the cloud and the plane stands for it in collision checks.
+//! 2. The target: the cloud's points in the grounding mask (every object point when there is
+//!    none), downsampled, with normals estimated from their neighbours, facing the camera.
+//! 3. Candidates: sampled target points; closing directions along the normal, inside its
+//!    friction cone, and its horizontal part (the pinch across a top-down view); approach
+//!    directions around each closing axis, the most downward first; four depths.
+//! 4. Contacts: where the flat pads touch the cloud ([`slab_extents`]): width, point support
+//!    between the pads, and the slope of the surface each pad meets ([`patch_slopes`], fitted
+//!    to the points nearest the pad) inside the friction cone.
+//! 5. Quality: cone margin, verticality of the approach, centring on the target, and how much
+//!    of the pads' length the target fills (pads down its side, not pinching its top).
+//! 6. Collision, model-free: no observed point inside the gripper's inflated boxes along the
+//!    approach, no other object's point between the pads, every box corner above the table.
+//!
+//! Rule 4 of the simulation: this sees only the noisy depth (as a cloud), the camera's
+//! position and the grounding mask; nothing of the scene's ground truth.
+
+use rand::RngExt;
+use rayon::prelude::*;
+
+use super::antipodal::sample_in_cone;
+use super::cloud_collision::{CloudCollider, CollisionQuery};
+use super::grasp::Grasp;
+use super::gripper_model::GripperModel;
+use super::pads::{PadWindow, PinchAxes, SlabExtent, patch_slopes, slab_extents};
+use super::table_plane::{PlaneFit, TablePlane, fit_table_plane};
+use crate::execution::execute::OPEN_CLEARANCE_M;
+use crate::geometry::Aabb;
+use crate::math::Vec3;
+use crate::rng::TrialRng;
+use crate::sensor::{NormalOptions, PointCloud, estimate_normals, voxel_downsample};
+
+/// Depths probed: the tcp this far past the sampled point along the approach, so that the
+/// fingertips reach 1 to 4 cm past it (GraspNet's grasp depths, FACTS section 2).
+pub const DEPTHS_M: [f32; 4] = [0.0, 0.01, 0.02, 0.03];
+
+/// Settings of the analytic detector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnalyticParams {
+    /// Friction coefficient of the cone test on estimated normals (default: 0.5).
+    pub friction: f32,
+    /// Target points sampled (default: 160).
+    pub samples: usize,
+    /// Closing directions drawn inside each sample's friction cone, besides the normal and
+    /// its horizontal part (default: 1).
+    pub cone_closings: usize,
+    /// Approach directions tried about each closing axis (default: 12).
+    pub approach_angles: usize,
+    /// Largest tilt of the approach from straight down, degrees (default: 60).
+    pub max_tilt_deg: f32,
+    /// Distance back along the approach checked for collisions, metres (default: 0.10).
+    pub pregrasp_m: f32,
+    /// Grasps returned, best first (default: 20).
+    pub top_k: usize,
+    /// Most candidates checked for collisions, best first (default: 600).
+    pub max_checks: usize,
+    /// Voxel of the target's points, metres (default: 0.003).
+    pub target_voxel_m: f32,
+    /// Voxel of the collision cloud, metres (default: 0.004).
+    pub scene_voxel_m: f32,
+    /// Neighbourhood radius of the normals, metres (default: 0.01).
+    pub normal_radius_m: f32,
+    /// The surface each pad meets is fitted to the points within this distance of its extreme,
+    /// metres (default: 0.004).
+    pub patch_m: f32,
+    /// Fewest target points between the pads (default: 8).
+    pub min_support: usize,
+    /// Clearance the gripper boxes keep from observed points, metres (default: 0.003).
+    pub clearance_m: f32,
+    /// Clearance every gripper box corner keeps above the table plane, metres (default: 0.004).
+    pub table_margin_m: f32,
+    /// Points this close to the table plane are the table's, metres (default: 0.006).
+    pub table_band_m: f32,
+    /// Scene points farther than this from the target's bounds are left out, metres
+    /// (default: 0.25: farther than the gripper reaches).
+    pub crop_m: f32,
+}
+
+impl Default for AnalyticParams {
+    fn default() -> Self {
+        Self {
+            friction: 0.5,
+            samples: 160,
+            cone_closings: 1,
+            approach_angles: 12,
+            max_tilt_deg: 60.0,
+            pregrasp_m: 0.10,
+            top_k: 20,
+            max_checks: 600,
+            target_voxel_m: 0.003,
+            scene_voxel_m: 0.004,
+            normal_radius_m: 0.01,
+            patch_m: 0.004,
+            min_support: 8,
+            clearance_m: 0.003,
+            table_margin_m: 0.004,
+            table_band_m: 0.006,
+            crop_m: 0.25,
+        }
+    }
+}
+
+/// What the detector sees of one frame.
+pub struct CloudObservation<'a> {
+    /// The frame's cloud in the world frame (every pixel with depth, each point with its pixel).
+    pub cloud: &'a PointCloud,
+    /// The grounding mask, row-major per pixel; `None`: every object point is a target
+    /// (scene-level detection, as GraspNet evaluates).
+    pub target_mask: Option<&'a [bool]>,
+    /// The camera's position in the world (normals face it).
+    pub viewpoint: Vec3,
+}
+
+/// The observed cloud split for detection: the table plane, the target's points with normals,
+/// the collision cloud.
+pub struct PreparedCloud {
+    /// The table, when found.
+    pub plane: Option<TablePlane>,
+    /// The target's points (downsampled).
+    pub target: Vec<Vec3>,
+    /// Their normals (unit, facing the camera).
+    pub target_normals: Vec<Vec3>,
+    /// Every object point (downsampled), for collisions.
+    pub collider: CloudCollider,
+}
+
+/// Prepares a frame's cloud (steps 1 and 2 of the module doc).
+pub fn prepare_cloud(obs: &CloudObservation, params: &AnalyticParams, rng: &mut TrialRng) -> PreparedCloud {
+    let cloud = obs.cloud;
+    let plane = fit_table_plane(&cloud.points, &PlaneFit::default(), rng);
+    let above = |p: Vec3| plane.is_none_or(|pl| pl.height(p) >= params.table_band_m);
+    let in_mask = |pixel: u32| obs.target_mask.is_none_or(|m| m.get(pixel as usize).copied().unwrap_or(false));
+    // The target's bounds, for the crop.
+    let mut bounds = Aabb { min: Vec3::splat(f32::MAX), max: Vec3::splat(f32::MIN) };
+    for (p, &px) in cloud.points.iter().zip(&cloud.pixels) {
+        if in_mask(px) && above(*p) {
+            bounds.min = bounds.min.min(*p);
+            bounds.max = bounds.max.max(*p);
+        }
+    }
+    let crop = Aabb { min: bounds.min - Vec3::splat(params.crop_m), max: bounds.max + Vec3::splat(params.crop_m) };
+    let mut objects = PointCloud::new();
+    let mut target = PointCloud::new();
+    for (p, &px) in cloud.points.iter().zip(&cloud.pixels) {
+        if !(above(*p) && p.cmpge(crop.min).all() && p.cmple(crop.max).all()) {
+            continue;
+        }
+        objects.points.push(*p);
+        objects.pixels.push(px);
+        if in_mask(px) {
+            target.points.push(*p);
+            target.pixels.push(px);
+        }
+    }
+    let mut target = voxel_downsample_or_empty(&target, params.target_voxel_m);
+    let options = NormalOptions { radius_m: params.normal_radius_m, ..Default::default() };
+    estimate_normals(&mut target, &options, obs.viewpoint);
+    // Points whose normal could not be estimated are isolated: noise, not surface.
+    let keep: Vec<bool> = target.normals.iter().map(|n| *n != Vec3::ZERO).collect();
+    target.retain_indices(|i| keep[i]);
+    let objects = voxel_downsample_or_empty(&objects, params.scene_voxel_m);
+    let is_target: Vec<bool> = objects.pixels.iter().map(|&px| in_mask(px)).collect();
+    PreparedCloud {
+        plane,
+        target: target.points,
+        target_normals: target.normals,
+        collider: CloudCollider::new(objects.points, is_target, plane),
+    }
+}
+
+fn voxel_downsample_or_empty(cloud: &PointCloud, voxel_m: f32) -> PointCloud {
+    if cloud.is_empty() { PointCloud::new() } else { voxel_downsample(cloud, voxel_m) }
+}
+
+/// Where the detector's candidates went, for diagnostics.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct DetectionStats {
+    /// Target points after downsampling.
+    pub target_points: usize,
+    /// Collision cloud points.
+    pub scene_points: usize,
+    /// Grasp frames probed (sample, closing, approach).
+    pub frames: usize,
+    /// Frame-depths with enough support and a width the gripper takes.
+    pub fit: usize,
+    /// Of those, with both contacts inside the friction cone: the candidates.
+    pub candidates: usize,
+    /// Candidates checked for collisions.
+    pub checked: usize,
+    /// Checked candidates that collided.
+    pub collided: usize,
+}
+
+impl std::ops::AddAssign for DetectionStats {
+    fn add_assign(&mut self, o: Self) {
+        self.frames += o.frames;
+        self.fit += o.fit;
+        self.candidates += o.candidates;
+    }
+}
+
+/// A candidate before its collision check.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    grasp: Grasp,
+    per_finger_m: f32,
+}
+
+/// Grasps on the observed target, best first (at most `top_k`).
+pub fn analytic_grasps(
+    obs: &CloudObservation,
+    gripper: &GripperModel,
+    params: &AnalyticParams,
+    rng: &mut TrialRng,
+) -> Vec<Grasp> {
+    let prepared = prepare_cloud(obs, params, rng);
+    detect(&prepared, obs.target_mask.is_some(), gripper, params, rng).0
+}
+
+/// Steps 3 to 6 on a prepared cloud; `centred` weighs the pinch's distance from the target's
+/// centroid (one object; off for scene-level detection).
+pub fn detect(
+    prepared: &PreparedCloud,
+    centred: bool,
+    gripper: &GripperModel,
+    params: &AnalyticParams,
+    rng: &mut TrialRng,
+) -> (Vec<Grasp>, DetectionStats) {
+    let points = &prepared.target;
+    let normals = &prepared.target_normals;
+    let mut stats = DetectionStats {
+        target_points: points.len(),
+        scene_points: prepared.collider.points().len(),
+        ..Default::default()
+    };
+    if points.is_empty() {
+        return (Vec::new(), stats);
+    }
+    let half_cone = params.friction.atan();
+    // Every random draw up front and in order, so that the parallel evaluation below gives the
+    // same candidates whatever the number of threads.
+    let seeds: Vec<(usize, Vec<Vec3>)> = (0..params.samples)
+        .map(|_| {
+            let i = rng.random_range(0..points.len());
+            let n = normals[i];
+            let mut closings = vec![n];
+            let horizontal = Vec3::new(n.x, n.y, 0.0);
+            if horizontal.length() > 0.2 {
+                closings.push(horizontal.normalize());
+            }
+            for _ in 0..params.cone_closings {
+                closings.push(sample_in_cone(n, half_cone, rng));
+            }
+            (i, closings)
+        })
+        .collect();
+    let centroid = points.iter().fold(Vec3::ZERO, |s, p| s + *p) / points.len() as f32;
+    let size = {
+        let (lo, hi) =
+            points.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)));
+        (hi - lo).length().max(0.01)
+    };
+    let window = PadWindow::of(gripper);
+    let max_width = gripper.max_width_m() - 2.0 * 0.005;
+    let cos_tilt = params.max_tilt_deg.to_radians().cos();
+    let per_seed: Vec<(Vec<Candidate>, DetectionStats)> = seeds
+        .par_iter()
+        .map(|(i, closings)| {
+            let p = points[*i];
+            let mut out = Vec::new();
+            let mut st = DetectionStats::default();
+            let mut ext = [SlabExtent::default(); DEPTHS_M.len()];
+            for &closing in closings {
+                // e1: the most downward direction perpendicular to the closing axis.
+                let down = -Vec3::Z;
+                let mut e1 = down - closing * down.dot(closing);
+                if e1.length_squared() < 1e-6 {
+                    e1 = closing.any_orthonormal_vector();
+                }
+                let e1 = e1.normalize();
+                let e2 = closing.cross(e1);
+                for k in 0..params.approach_angles {
+                    let phi = std::f32::consts::TAU * k as f32 / params.approach_angles as f32;
+                    let approach = e1 * phi.cos() + e2 * phi.sin();
+                    let vertical = -approach.z;
+                    if vertical < cos_tilt {
+                        continue;
+                    }
+                    let axes = PinchAxes::new(approach, closing);
+                    st.frames += 1;
+                    slab_extents(points, p, &axes, &window, &DEPTHS_M, &mut ext);
+                    for (d, e) in DEPTHS_M.iter().zip(&ext) {
+                        let width = e.width_m();
+                        if (e.count as usize) < params.min_support || width < 0.003 || width > max_width {
+                            continue;
+                        }
+                        st.fit += 1;
+                        let (s_min, s_max) = patch_slopes(points, p, &axes, &window, *d, e, params.patch_m);
+                        let cone = s_min.max(s_max);
+                        if cone > half_cone {
+                            continue;
+                        }
+                        st.candidates += 1;
+                        let center = p + axes.approach * *d + axes.closing * e.mid_m();
+                        let cone_q = 1.0 - cone / half_cone;
+                        let engaged = e.engagement(&window);
+                        let score = if centred {
+                            let to_c = centroid - center;
+                            let off = (to_c - axes.closing * to_c.dot(axes.closing)).length() / size;
+                            0.25 * cone_q + 0.25 * vertical + 0.2 * (1.0 - off.min(1.0)) + 0.3 * engaged
+                        } else {
+                            0.35 * cone_q + 0.3 * vertical + 0.35 * engaged
+                        };
+                        let grasp = Grasp {
+                            center_m: center,
+                            approach: axes.approach,
+                            closing: axes.closing,
+                            width_m: width,
+                            depth_m: gripper.tcp_to_fingertip_m,
+                            score,
+                        };
+                        let per_finger_m = (0.5 * width + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
+                        out.push(Candidate { grasp, per_finger_m });
+                    }
+                }
+            }
+            (out, st)
+        })
+        .collect();
+    let mut candidates = Vec::new();
+    for (c, st) in per_seed {
+        candidates.extend(c);
+        stats += st;
+    }
+    // Best first; ties by position so the order does not depend on the parallel split.
+    candidates.sort_by(|a, b| {
+        b.grasp.score.total_cmp(&a.grasp.score).then_with(|| a.grasp.center_m.x.total_cmp(&b.grasp.center_m.x))
+    });
+    let mut kept: Vec<Grasp> = Vec::new();
+    let mut checks = 0;
+    for c in candidates {
+        if kept.len() >= params.top_k || checks >= params.max_checks {
+            break;
+        }
+        let g = c.grasp;
+        let duplicate = kept
+            .iter()
+            .any(|k| (k.center_m - g.center_m).length() < 0.01 && k.rotation_angle_to(&g) < 15f32.to_radians());
+        if duplicate {
+            continue;
+        }
+        checks += 1;
+        if collides(&prepared.collider, gripper, &window, &g, c.per_finger_m, params) {
+            stats.collided += 1;
+            continue;
+        }
+        kept.push(g);
+    }
+    stats.checked = checks;
+    (kept, stats)
+}
+
+/// Whether a grasp collides with the observed cloud or the table (step 6).
+fn collides(
+    collider: &CloudCollider,
+    gripper: &GripperModel,
+    window: &PadWindow,
+    grasp: &Grasp,
+    per_finger_m: f32,
+    params: &AnalyticParams,
+) -> bool {
+    let solid = gripper.aabbs_at(per_finger_m, params.clearance_m);
+    let between = [Aabb {
+        min: Vec3::new(-window.half_width, -per_finger_m, window.z_min),
+        max: Vec3::new(window.half_width, per_finger_m, window.z_max),
+    }];
+    let query = CollisionQuery {
+        solid: &solid,
+        target_only: &between,
+        sweep_back_m: params.pregrasp_m,
+        table_margin_m: params.table_margin_m,
+    };
+    collider.collides(&grasp.world_from_tcp(), &query)
+}
