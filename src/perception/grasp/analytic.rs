@@ -26,7 +26,7 @@ use super::antipodal::sample_in_cone;
 use super::cloud_collision::{CloudCollider, CollisionQuery};
 use super::grasp::Grasp;
 use super::gripper_model::GripperModel;
-use super::pads::{PadWindow, PinchAxes, SlabExtent, patch_slopes, slab_extents};
+use super::pads::{PadWindow, PinchAxes, SlabExtent, patch_slopes, slab_extents_by};
 use super::table_plane::{PlaneFit, TablePlane, fit_table_plane};
 use crate::execution::execute::OPEN_CLEARANCE_M;
 use crate::geometry::Aabb;
@@ -203,11 +203,44 @@ impl std::ops::AddAssign for DetectionStats {
     }
 }
 
-/// A candidate before its collision check.
+/// A frame and depth whose pads fit the target, before its contact slopes are fitted.
 #[derive(Clone, Copy, Debug)]
-struct Candidate {
-    grasp: Grasp,
-    per_finger_m: f32,
+struct Fit {
+    /// The sampled point (the frame's origin).
+    origin: Vec3,
+    axes: PinchAxes,
+    depth_m: f32,
+    extent: SlabExtent,
+    /// The score with a perfect cone margin: an upper bound of the real one.
+    optimistic: f32,
+    /// What the score adds to `cone_weight * cone margin`.
+    rest: f32,
+    cone_weight: f32,
+}
+
+/// A fit whose slopes have been fitted: a candidate for the collision check.
+#[derive(Clone, Copy, Debug)]
+struct Scored {
+    score: f32,
+    /// Its place in the optimistic order (breaks ties, deterministically).
+    rank: usize,
+}
+
+impl PartialEq for Scored {
+    fn eq(&self, o: &Self) -> bool {
+        self.cmp(o) == std::cmp::Ordering::Equal
+    }
+}
+impl Eq for Scored {}
+impl PartialOrd for Scored {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Scored {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.score.total_cmp(&o.score).then_with(|| o.rank.cmp(&self.rank))
+    }
 }
 
 /// Grasps on the observed target, best first (at most `top_k`).
@@ -223,6 +256,10 @@ pub fn analytic_grasps(
 
 /// Steps 3 to 6 on a prepared cloud; `centred` weighs the pinch's distance from the target's
 /// centroid (one object; off for scene-level detection).
+///
+/// The contact slopes (a second pass over the points) are fitted lazily: fits are visited in
+/// the order of their score with a perfect cone margin, and a fit is scored for real only
+/// while its bound could still beat the best one scored.
 pub fn detect(
     prepared: &PreparedCloud,
     centred: bool,
@@ -267,7 +304,19 @@ pub fn detect(
     let window = PadWindow::of(gripper);
     let max_width = gripper.max_width_m() - 2.0 * 0.005;
     let cos_tilt = params.max_tilt_deg.to_radians().cos();
-    let per_seed: Vec<(Vec<Candidate>, DetectionStats)> = seeds
+    // The fingertips' corners with the fingers closed, each with the side its finger opens
+    // to, for a cheap table test of every fit (the fingertips reach lowest).
+    let finger_tips: Vec<(Vec3, f32)> = gripper
+        .aabbs_at(0.0, params.clearance_m)
+        .iter()
+        .filter(|b| b.max.z >= window.z_max)
+        .flat_map(|b| {
+            let side = (b.min.y + b.max.y).signum();
+            [(b.min.x, b.min.y), (b.min.x, b.max.y), (b.max.x, b.min.y), (b.max.x, b.max.y)]
+                .map(|(x, y)| (Vec3::new(x, y, b.max.z), side))
+        })
+        .collect();
+    let per_seed: Vec<(Vec<Fit>, DetectionStats)> = seeds
         .par_iter()
         .map(|(i, closings)| {
             let p = points[*i];
@@ -283,6 +332,20 @@ pub fn detect(
                 }
                 let e1 = e1.normalize();
                 let e2 = closing.cross(e1);
+                // The points' coordinates on the closing axis and on e1, e2, once per axis: each
+                // approach below only turns (u, w).
+                let (ys, us, ws): (Vec<f32>, Vec<f32>, Vec<f32>) = {
+                    let mut ys = Vec::with_capacity(points.len());
+                    let mut us = Vec::with_capacity(points.len());
+                    let mut ws = Vec::with_capacity(points.len());
+                    for q in points {
+                        let r = *q - p;
+                        ys.push(r.dot(closing));
+                        us.push(r.dot(e1));
+                        ws.push(r.dot(e2));
+                    }
+                    (ys, us, ws)
+                };
                 for k in 0..params.approach_angles {
                     let phi = std::f32::consts::TAU * k as f32 / params.approach_angles as f32;
                     let approach = e1 * phi.cos() + e2 * phi.sin();
@@ -292,61 +355,97 @@ pub fn detect(
                     }
                     let axes = PinchAxes::new(approach, closing);
                     st.frames += 1;
-                    slab_extents(points, p, &axes, &window, &DEPTHS_M, &mut ext);
+                    let (cos, sin) = (phi.cos(), phi.sin());
+                    // side = closing x approach = cos e2 - sin e1.
+                    slab_extents_by(
+                        points.len(),
+                        |i| (ws[i] * cos - us[i] * sin, ys[i], us[i] * cos + ws[i] * sin),
+                        &window,
+                        &DEPTHS_M,
+                        &mut ext,
+                    );
                     for (d, e) in DEPTHS_M.iter().zip(&ext) {
                         let width = e.width_m();
                         if (e.count as usize) < params.min_support || width < 0.003 || width > max_width {
                             continue;
                         }
-                        st.fit += 1;
-                        let (s_min, s_max) = patch_slopes(points, p, &axes, &window, *d, e, params.patch_m);
-                        let cone = s_min.max(s_max);
-                        if cone > half_cone {
-                            continue;
-                        }
-                        st.candidates += 1;
                         let center = p + axes.approach * *d + axes.closing * e.mid_m();
-                        let cone_q = 1.0 - cone / half_cone;
+                        if let Some(plane) = &prepared.plane {
+                            let open = (0.5 * width + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
+                            let low = finger_tips
+                                .iter()
+                                .map(|(c, side)| {
+                                    let y = c.y + side * open;
+                                    plane.height(center + axes.side * c.x + axes.closing * y + axes.approach * c.z)
+                                })
+                                .fold(f32::MAX, f32::min);
+                            if low < params.table_margin_m {
+                                continue;
+                            }
+                        }
+                        st.fit += 1;
                         let engaged = e.engagement(&window);
-                        let score = if centred {
+                        let (cone_weight, rest) = if centred {
                             let to_c = centroid - center;
                             let off = (to_c - axes.closing * to_c.dot(axes.closing)).length() / size;
-                            0.25 * cone_q + 0.25 * vertical + 0.2 * (1.0 - off.min(1.0)) + 0.3 * engaged
+                            (0.25, 0.25 * vertical + 0.2 * (1.0 - off.min(1.0)) + 0.3 * engaged)
                         } else {
-                            0.35 * cone_q + 0.3 * vertical + 0.35 * engaged
+                            (0.35, 0.3 * vertical + 0.35 * engaged)
                         };
-                        let grasp = Grasp {
-                            center_m: center,
-                            approach: axes.approach,
-                            closing: axes.closing,
-                            width_m: width,
-                            depth_m: gripper.tcp_to_fingertip_m,
-                            score,
-                        };
-                        let per_finger_m = (0.5 * width + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
-                        out.push(Candidate { grasp, per_finger_m });
+                        out.push(Fit {
+                            origin: p,
+                            axes,
+                            depth_m: *d,
+                            extent: *e,
+                            optimistic: cone_weight + rest,
+                            rest,
+                            cone_weight,
+                        });
                     }
                 }
             }
             (out, st)
         })
         .collect();
-    let mut candidates = Vec::new();
-    for (c, st) in per_seed {
-        candidates.extend(c);
+    let mut fits = Vec::new();
+    for (f, st) in per_seed {
+        fits.extend(f);
         stats += st;
     }
-    // Best first; ties by position so the order does not depend on the parallel split.
-    candidates.sort_by(|a, b| {
-        b.grasp.score.total_cmp(&a.grasp.score).then_with(|| a.grasp.center_m.x.total_cmp(&b.grasp.center_m.x))
+    // Optimistic order; ties by position so the order does not depend on the parallel split.
+    fits.sort_by(|a, b| {
+        b.optimistic
+            .total_cmp(&a.optimistic)
+            .then_with(|| a.origin.x.total_cmp(&b.origin.x))
+            .then_with(|| a.depth_m.total_cmp(&b.depth_m))
     });
+    let mut heap = std::collections::BinaryHeap::new();
+    let mut next = 0;
     let mut kept: Vec<Grasp> = Vec::new();
     let mut checks = 0;
-    for c in candidates {
-        if kept.len() >= params.top_k || checks >= params.max_checks {
-            break;
+    while kept.len() < params.top_k && checks < params.max_checks {
+        // Score fits until the best scored one beats every bound left.
+        while next < fits.len() && heap.peek().is_none_or(|s: &Scored| s.score < fits[next].optimistic) {
+            let f = &fits[next];
+            let (s_min, s_max) = patch_slopes(points, f.origin, &f.axes, &window, f.depth_m, &f.extent, params.patch_m);
+            let cone = s_min.max(s_max);
+            if cone <= half_cone {
+                stats.candidates += 1;
+                heap.push(Scored { score: f.rest + f.cone_weight * (1.0 - cone / half_cone), rank: next });
+            }
+            next += 1;
         }
-        let g = c.grasp;
+        let Some(best) = heap.pop() else { break };
+        let f = &fits[best.rank];
+        let width = f.extent.width_m();
+        let g = Grasp {
+            center_m: f.origin + f.axes.approach * f.depth_m + f.axes.closing * f.extent.mid_m(),
+            approach: f.axes.approach,
+            closing: f.axes.closing,
+            width_m: width,
+            depth_m: gripper.tcp_to_fingertip_m,
+            score: best.score,
+        };
         let duplicate = kept
             .iter()
             .any(|k| (k.center_m - g.center_m).length() < 0.01 && k.rotation_angle_to(&g) < 15f32.to_radians());
@@ -354,7 +453,8 @@ pub fn detect(
             continue;
         }
         checks += 1;
-        if collides(&prepared.collider, gripper, &window, &g, c.per_finger_m, params) {
+        let per_finger_m = (0.5 * width + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
+        if collides(&prepared.collider, gripper, &window, &g, per_finger_m, params) {
             stats.collided += 1;
             continue;
         }

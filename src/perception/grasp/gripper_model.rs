@@ -104,13 +104,15 @@ impl GripperModel {
     /// and every box grown by `margin_m`: exact for the gripper's boxes, which are aligned
     /// with the tcp frame. What model-free checks test points against.
     pub fn aabbs_at(&self, per_finger_m: f32, margin_m: f32) -> Vec<Aabb> {
-        self.shapes_at(per_finger_m)
-            .iter()
-            .map(|(pose, shape)| {
-                let b = shape.compute_aabb(pose);
-                Aabb { min: b.mins - Vec3::splat(margin_m), max: b.maxs + Vec3::splat(margin_m) }
-            })
-            .collect()
+        let grow = |pose: &Pose3, shape: &SharedShape, shift: Vec3| {
+            let b = shape.compute_aabb(pose);
+            Aabb { min: b.mins + shift - Vec3::splat(margin_m), max: b.maxs + shift + Vec3::splat(margin_m) }
+        };
+        let mut out: Vec<Aabb> = self.body.iter().map(|(p, s)| grow(p, s, Vec3::ZERO)).collect();
+        for (shapes, dir) in &self.fingers {
+            out.extend(shapes.iter().map(|(p, s)| grow(p, s, *dir * per_finger_m)));
+        }
+        out
     }
 
     /// The largest opening between the pads, metres.

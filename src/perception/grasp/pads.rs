@@ -136,28 +136,45 @@ pub fn slab_extents(
     depths_m: &[f32],
     out: &mut [SlabExtent],
 ) {
-    let n = depths_m.len().min(MAX_DEPTHS).min(out.len());
-    out[..n].fill(SlabExtent::default());
+    slab_extents_by(
+        points.len(),
+        |i| {
+            let r = points[i] - origin;
+            (r.dot(axes.side), r.dot(axes.closing), r.dot(axes.approach))
+        },
+        window,
+        depths_m,
+        out,
+    );
+}
+
+/// [`slab_extents`] over `n` points given by their frame coordinates `coords(i) = (side,
+/// closing, approach)` from the frame's origin: callers that turn one frame about an axis
+/// project the points on that axis once and rotate the other two coordinates.
+#[inline]
+pub fn slab_extents_by(
+    n: usize,
+    coords: impl Fn(usize) -> (f32, f32, f32),
+    window: &PadWindow,
+    depths_m: &[f32],
+    out: &mut [SlabExtent],
+) {
+    let nd = depths_m.len().min(MAX_DEPTHS).min(out.len());
+    out[..nd].fill(SlabExtent::default());
     let mut lo = [0.0f32; MAX_DEPTHS];
     let mut hi = [0.0f32; MAX_DEPTHS];
-    for k in 0..n {
+    for k in 0..nd {
         lo[k] = window.z_min + depths_m[k];
         hi[k] = window.z_max + depths_m[k];
     }
-    let (z_all_lo, z_all_hi) =
-        (lo[..n].iter().copied().fold(f32::MAX, f32::min), hi[..n].iter().copied().fold(f32::MIN, f32::max));
-    for (i, &q) in points.iter().enumerate() {
-        let r = q - origin;
-        let x = r.dot(axes.side);
-        if x.abs() > window.half_width {
+    let z_all_lo = lo[..nd].iter().copied().fold(f32::MAX, f32::min);
+    let z_all_hi = hi[..nd].iter().copied().fold(f32::MIN, f32::max);
+    for i in 0..n {
+        let (x, y, z) = coords(i);
+        if x.abs() > window.half_width || z < z_all_lo || z > z_all_hi {
             continue;
         }
-        let z = r.dot(axes.approach);
-        if z < z_all_lo || z > z_all_hi {
-            continue;
-        }
-        let y = r.dot(axes.closing);
-        for k in 0..n {
+        for k in 0..nd {
             if z >= lo[k] && z <= hi[k] {
                 let e = &mut out[k];
                 e.count += 1;
@@ -237,19 +254,40 @@ pub fn patch_slopes(
     extent: &SlabExtent,
     patch_m: f32,
 ) -> (f32, f32) {
+    patch_slopes_by(
+        points.len(),
+        |i| {
+            let r = points[i] - origin;
+            (r.dot(axes.side), r.dot(axes.closing), r.dot(axes.approach))
+        },
+        window,
+        depth_m,
+        extent,
+        patch_m,
+    )
+}
+
+/// [`patch_slopes`] over points given by their frame coordinates (see [`slab_extents_by`]).
+#[inline]
+pub fn patch_slopes_by(
+    n: usize,
+    coords: impl Fn(usize) -> (f32, f32, f32),
+    window: &PadWindow,
+    depth_m: f32,
+    extent: &SlabExtent,
+    patch_m: f32,
+) -> (f32, f32) {
     // Sums for the two fits: [n, x, z, xx, xz, zz, y, xy, zy].
     let mut sums = [[0.0f64; 9]; 2];
-    for &q in points {
-        let r = q - origin;
-        let x = r.dot(axes.side);
+    for i in 0..n {
+        let (x, y, z) = coords(i);
         if x.abs() > window.half_width {
             continue;
         }
-        let z = r.dot(axes.approach) - depth_m;
+        let z = z - depth_m;
         if z < window.z_min || z > window.z_max {
             continue;
         }
-        let y = r.dot(axes.closing);
         for (side, s) in sums.iter_mut().enumerate() {
             let d = if side == 0 { y - extent.y_min } else { extent.y_max - y };
             if d <= patch_m {
