@@ -8,6 +8,9 @@ pub mod friction;
 #[allow(clippy::module_inception)]
 pub mod grasp;
 pub mod gripper_model;
+pub mod label_index;
+pub mod label_store;
+pub mod labels;
 pub mod oracle;
 pub mod pads;
 pub mod point_grid;

@@ -103,6 +103,22 @@ impl Default for SlabExtent {
 }
 
 impl SlabExtent {
+    /// Adds point `i` at closing coordinate `y` and approach coordinate `z` (from the tcp).
+    #[inline(always)]
+    pub fn add(&mut self, i: u32, y: f32, z: f32) {
+        self.count += 1;
+        self.z_lo = self.z_lo.min(z);
+        self.z_hi = self.z_hi.max(z);
+        if y < self.y_min {
+            self.y_min = y;
+            self.i_min = i;
+        }
+        if y > self.y_max {
+            self.y_max = y;
+            self.i_max = i;
+        }
+    }
+
     /// Distance between the extremes, metres (negative when the window is empty).
     pub fn width_m(&self) -> f32 {
         self.y_max - self.y_min
@@ -176,19 +192,7 @@ pub fn slab_extents_by(
         }
         for k in 0..nd {
             if z >= lo[k] && z <= hi[k] {
-                let e = &mut out[k];
-                e.count += 1;
-                let zt = z - depths_m[k];
-                e.z_lo = e.z_lo.min(zt);
-                e.z_hi = e.z_hi.max(zt);
-                if y < e.y_min {
-                    e.y_min = y;
-                    e.i_min = i as u32;
-                }
-                if y > e.y_max {
-                    e.y_max = y;
-                    e.i_max = i as u32;
-                }
+                out[k].add(i as u32, y, z - depths_m[k]);
             }
         }
     }
