@@ -39,6 +39,91 @@ pub enum Command {
     /// Render a trial's settled scene from the observation pose: RGB, depth, segmentation,
     /// point cloud and camera files.
     Render(RenderArgs),
+    /// Write a rendered data set: scenes, views, clouds with object ids, labels.
+    Dataset(DatasetArgs),
+    /// Measure a perception stage on rendered scenes (the paper's Tables 2 and 3 for grasps).
+    Eval(EvalArgs),
+}
+
+// ---- `dataset` and `eval` (grasps: issue 6) ----
+
+/// Arguments of `graspbench dataset`.
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    /// Which data set.
+    #[command(subcommand)]
+    pub kind: DatasetKind,
+}
+
+/// The data sets.
+#[derive(Debug, Subcommand)]
+pub enum DatasetKind {
+    /// Grasp scenes of the seen, similar and novel splits with force-closure labels.
+    Grasp(GraspDatasetArgs),
+}
+
+/// Arguments of `graspbench dataset grasp`.
+#[derive(Debug, Args)]
+pub struct GraspDatasetArgs {
+    /// The output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scenes per split.
+    #[arg(long, default_value_t = 10)]
+    pub scenes: usize,
+    /// Camera views per scene.
+    #[arg(long, default_value_t = 4)]
+    pub views: usize,
+    /// The seed of the scenes.
+    #[arg(long, default_value_t = crate::perception::grasp::eval::DEFAULT_SEED)]
+    pub seed: u64,
+    /// One split only (default: all three).
+    #[arg(long, value_enum)]
+    pub split: Option<crate::perception::grasp::eval::scenes::EvalSplit>,
+    /// The label cache.
+    #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
+    pub labels: PathBuf,
+}
+
+/// Arguments of `graspbench eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// What to measure.
+    #[command(subcommand)]
+    pub kind: EvalKind,
+}
+
+/// The measurements.
+#[derive(Debug, Subcommand)]
+pub enum EvalKind {
+    /// Grasp detection: AP, AP0.8, AP0.4 and APs/APm/APl as graspnetAPI computes them.
+    Grasp(GraspEvalArgs),
+}
+
+/// Arguments of `graspbench eval grasp`.
+#[derive(Debug, Args)]
+pub struct GraspEvalArgs {
+    /// The detector.
+    #[arg(long, value_enum, default_value = "analytic")]
+    pub grasps: crate::perception::grasp::eval::methods::EvalMethod,
+    /// The split.
+    #[arg(long, value_enum, default_value = "seen")]
+    pub split: crate::perception::grasp::eval::scenes::EvalSplit,
+    /// Scenes.
+    #[arg(long, default_value_t = 10)]
+    pub scenes: usize,
+    /// Camera views per scene.
+    #[arg(long, default_value_t = 4)]
+    pub views: usize,
+    /// The seed of the scenes.
+    #[arg(long, default_value_t = crate::perception::grasp::eval::DEFAULT_SEED)]
+    pub seed: u64,
+    /// The label cache.
+    #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
+    pub labels: PathBuf,
+    /// Print the report as JSON instead of Markdown tables.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `graspbench render`.
@@ -191,6 +276,12 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Gate(args) => commands::gate::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Render(args) => commands::render::run(&args),
+        Command::Dataset(args) => match &args.kind {
+            DatasetKind::Grasp(a) => commands::dataset::run_grasp(a),
+        },
+        Command::Eval(args) => match &args.kind {
+            EvalKind::Grasp(a) => commands::eval::run_grasp(a),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,6 +3,8 @@
 
 pub mod assets;
 pub mod bench;
+pub mod dataset;
+pub mod eval;
 pub mod gate;
 pub mod merge;
 pub mod render;

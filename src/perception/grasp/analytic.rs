@@ -26,7 +26,7 @@ use super::antipodal::sample_in_cone;
 use super::cloud_collision::{CloudCollider, CollisionQuery};
 use super::grasp::Grasp;
 use super::gripper_model::GripperModel;
-use super::pads::{PadWindow, PinchAxes, SlabExtent, patch_slopes, slab_extents_by};
+use super::pads::{PadWindow, PinchAxes, SlabExtent, patch_slopes_by, slab_extents_by};
 use super::table_plane::{PlaneFit, TablePlane, fit_table_plane};
 use crate::execution::execute::OPEN_CLEARANCE_M;
 use crate::geometry::Aabb;
@@ -203,9 +203,15 @@ impl std::ops::AddAssign for DetectionStats {
     }
 }
 
+/// How far from a sampled point the pads can touch anything: the window's reach along the
+/// approach (its length and the deepest depth), its half-width, and the widest pinch.
+const REACH_M: f32 = 0.12;
+
 /// A frame and depth whose pads fit the target, before its contact slopes are fitted.
 #[derive(Clone, Copy, Debug)]
 struct Fit {
+    /// The seed it came from (its local points).
+    seed: usize,
     /// The sampled point (the frame's origin).
     origin: Vec3,
     axes: PinchAxes,
@@ -316,10 +322,16 @@ pub fn detect(
                 .map(|(x, y)| (Vec3::new(x, y, b.max.z), side))
         })
         .collect();
-    let per_seed: Vec<(Vec<Fit>, DetectionStats)> = seeds
+    let per_seed: Vec<(Vec<Fit>, Vec<u32>, DetectionStats)> = seeds
         .par_iter()
-        .map(|(i, closings)| {
+        .enumerate()
+        .map(|(seed, (i, closings))| {
             let p = points[*i];
+            // The points the pads of any frame about p can reach (a plain scan: a few thousand
+            // points cost less than a grid's lookups).
+            let local: Vec<u32> = (0..points.len() as u32)
+                .filter(|&j| (points[j as usize] - p).length_squared() <= REACH_M * REACH_M)
+                .collect();
             let mut out = Vec::new();
             let mut st = DetectionStats::default();
             let mut ext = [SlabExtent::default(); DEPTHS_M.len()];
@@ -335,11 +347,11 @@ pub fn detect(
                 // The points' coordinates on the closing axis and on e1, e2, once per axis: each
                 // approach below only turns (u, w).
                 let (ys, us, ws): (Vec<f32>, Vec<f32>, Vec<f32>) = {
-                    let mut ys = Vec::with_capacity(points.len());
-                    let mut us = Vec::with_capacity(points.len());
-                    let mut ws = Vec::with_capacity(points.len());
-                    for q in points {
-                        let r = *q - p;
+                    let mut ys = Vec::with_capacity(local.len());
+                    let mut us = Vec::with_capacity(local.len());
+                    let mut ws = Vec::with_capacity(local.len());
+                    for &j in &local {
+                        let r = points[j as usize] - p;
                         ys.push(r.dot(closing));
                         us.push(r.dot(e1));
                         ws.push(r.dot(e2));
@@ -358,7 +370,7 @@ pub fn detect(
                     let (cos, sin) = (phi.cos(), phi.sin());
                     // side = closing x approach = cos e2 - sin e1.
                     slab_extents_by(
-                        points.len(),
+                        local.len(),
                         |i| (ws[i] * cos - us[i] * sin, ys[i], us[i] * cos + ws[i] * sin),
                         &window,
                         &DEPTHS_M,
@@ -393,6 +405,7 @@ pub fn detect(
                             (0.35, 0.3 * vertical + 0.35 * engaged)
                         };
                         out.push(Fit {
+                            seed,
                             origin: p,
                             axes,
                             depth_m: *d,
@@ -404,12 +417,14 @@ pub fn detect(
                     }
                 }
             }
-            (out, st)
+            (out, local, st)
         })
         .collect();
     let mut fits = Vec::new();
-    for (f, st) in per_seed {
+    let mut locals = Vec::with_capacity(per_seed.len());
+    for (f, local, st) in per_seed {
         fits.extend(f);
+        locals.push(local);
         stats += st;
     }
     // Optimistic order; ties by position so the order does not depend on the parallel split.
@@ -427,7 +442,18 @@ pub fn detect(
         // Score fits until the best scored one beats every bound left.
         while next < fits.len() && heap.peek().is_none_or(|s: &Scored| s.score < fits[next].optimistic) {
             let f = &fits[next];
-            let (s_min, s_max) = patch_slopes(points, f.origin, &f.axes, &window, f.depth_m, &f.extent, params.patch_m);
+            let local = &locals[f.seed];
+            let (s_min, s_max) = patch_slopes_by(
+                local.len(),
+                |k| {
+                    let r = points[local[k] as usize] - f.origin;
+                    (r.dot(f.axes.side), r.dot(f.axes.closing), r.dot(f.axes.approach))
+                },
+                &window,
+                f.depth_m,
+                &f.extent,
+                params.patch_m,
+            );
             let cone = s_min.max(s_max);
             if cone <= half_cone {
                 stats.candidates += 1;

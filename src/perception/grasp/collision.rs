@@ -14,9 +14,20 @@ pub const CLEARANCE_M: f32 = 0.003;
 /// Whether the gripper, each finger opened `per_finger_m` and grown by [`CLEARANCE_M`],
 /// overlaps the table or an object at `world_from_tcp`.
 pub fn gripper_collides(scene: &Scene, gripper: &GripperModel, world_from_tcp: &Pose3, per_finger_m: f32) -> bool {
+    gripper_collides_with(scene, gripper, world_from_tcp, per_finger_m, CLEARANCE_M)
+}
+
+/// As [`gripper_collides`] with another clearance (0: the boxes as they are).
+pub fn gripper_collides_with(
+    scene: &Scene,
+    gripper: &GripperModel,
+    world_from_tcp: &Pose3,
+    per_finger_m: f32,
+    clearance_m: f32,
+) -> bool {
     let groups = InteractionGroups::new(GROUP_GRIPPER, GROUP_TABLE | GROUP_OBJECT, Default::default());
     let filter = QueryFilter::new().groups(groups);
-    gripper.inflated_shapes_at(per_finger_m, CLEARANCE_M).iter().any(|(tcp_from_shape, shape)| {
+    gripper.inflated_shapes_at(per_finger_m, clearance_m).iter().any(|(tcp_from_shape, shape)| {
         scene.world.intersect_shape(*world_from_tcp * *tcp_from_shape, shape.as_ref(), filter).next().is_some()
     })
 }

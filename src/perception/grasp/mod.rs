@@ -4,6 +4,7 @@ pub mod analytic;
 pub mod antipodal;
 pub mod cloud_collision;
 pub mod collision;
+pub mod eval;
 pub mod friction;
 #[allow(clippy::module_inception)]
 pub mod grasp;
@@ -14,6 +15,7 @@ pub mod labels;
 pub mod oracle;
 pub mod pads;
 pub mod point_grid;
+pub mod random;
 pub mod surface_points;
 pub mod table_plane;
 

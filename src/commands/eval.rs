@@ -1,0 +1,66 @@
+//! `graspbench eval grasp --grasps analytic|oracle|random --split seen|similar|novel`: a grasp
+//! detector on the split's rendered scenes, graded as graspnetAPI grades (the analogues of the
+//! paper's Tables 2 and 3).
+
+use std::path::Path;
+use std::time::Instant;
+
+use crate::assets::{Catalog, DEFAULT_CATALOG};
+use crate::cli::GraspEvalArgs;
+use crate::perception::grasp::eval::DEFAULT_ROBOT_SETUP;
+use crate::perception::grasp::eval::evaluate::EvalSettings;
+use crate::perception::grasp::eval::scenes::SceneSettings;
+use crate::perception::grasp::eval::split_eval::{SplitData, SplitReport, evaluate_scenes};
+use crate::perception::grasp::gripper_model::GripperModel;
+use crate::perception::grasp::label_store::LabelCache;
+use crate::perception::grasp::labels::LabelParams;
+use crate::robot::Robot;
+
+/// Runs the command.
+pub fn run_grasp(args: &GraspEvalArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let catalog = Catalog::load(Path::new(DEFAULT_CATALOG))?;
+    let robot = Robot::load(Path::new(DEFAULT_ROBOT_SETUP))?;
+    let gripper = GripperModel::from_robot(&robot);
+    let cache = LabelCache::new(&args.labels);
+    let data = SplitData::load(&catalog, args.split, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
+    let settings = SceneSettings { views: args.views, ..SceneSettings::default() };
+    let scenes = data.scenes(args.seed, args.scenes, &settings);
+    let report = evaluate_scenes(&data, &scenes, &gripper, args.grasps, &EvalSettings::default(), args.seed);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{}", report_markdown(&report));
+        eprintln!("({:.1} s)", start.elapsed().as_secs_f64());
+    }
+    Ok(())
+}
+
+/// The report as the paper's Tables 2 and 3 (one split, one detector).
+pub fn report_markdown(r: &SplitReport) -> String {
+    let s = r.split.name();
+    let mut out = format!(
+        "# Grasp detection, split `{s}`: {} scenes, {} views (graspnetAPI protocol, friction-closure labels)\n\n",
+        r.scenes, r.views
+    );
+    out += "Table 2 analogue\n\n";
+    out += "| method | AP | AP0.8 | AP0.4 | params | ms / view |\n|---|---:|---:|---:|---:|---:|\n";
+    out += &format!(
+        "| {} | {:.2} | {:.2} | {:.2} | {} | {:.1} |\n\n",
+        r.method.name(),
+        r.ap.ap,
+        r.ap.ap_08,
+        r.ap.ap_04,
+        r.parameters,
+        r.median_ms
+    );
+    out += "Table 3 analogue (width < 0.04 / 0.04-0.07 / >= 0.07 m)\n\n";
+    out += "| method | APs | APm | APl |\n|---|---:|---:|---:|\n";
+    out += &format!("| {} | {:.2} | {:.2} | {:.2} |\n\n", r.method.name(), r.scale[0].ap, r.scale[1].ap, r.scale[2].ap);
+    let g = &r.grades;
+    out += &format!(
+        "Graded grasps per view: {:.1}; of all graded: {} hold, {} collide, {} empty, {} match no label.",
+        r.graded_per_view, g.holds, g.collision, g.empty, g.no_label
+    );
+    out
+}

@@ -1,0 +1,84 @@
+//! The grasp detectors the evaluation compares, run on one view: `analytic` (the observed
+//! cloud, scene-level), `oracle` (the true meshes, view-independent) and `random`.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use super::scenes::GraspScene;
+use crate::perception::grasp::Grasp;
+use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, detect, prepare_cloud};
+use crate::perception::grasp::gripper_model::GripperModel;
+use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
+use crate::perception::grasp::random::random_grasps;
+use crate::rng::TrialRng;
+use crate::sensor::PointCloud;
+
+/// A detector under evaluation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum EvalMethod {
+    /// The analytic detector on the observed cloud, every object at once.
+    Analytic,
+    /// Oracle grasps on every object's true mesh.
+    Oracle,
+    /// Random grasps on the observed cloud.
+    Random,
+}
+
+impl EvalMethod {
+    /// The name in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            EvalMethod::Analytic => "analytic",
+            EvalMethod::Oracle => "oracle",
+            EvalMethod::Random => "random",
+        }
+    }
+
+    /// Trained parameters (none of these is trained).
+    pub fn parameters(self) -> usize {
+        0
+    }
+}
+
+/// The analytic detector's settings for whole scenes: more samples (the scene holds 8-12
+/// objects), many grasps returned (the evaluation takes each object's best ten).
+pub fn scene_analytic_params() -> AnalyticParams {
+    AnalyticParams { samples: 800, top_k: 400, max_checks: 3000, max_tilt_deg: 90.0, ..AnalyticParams::default() }
+}
+
+/// Random grasps per view.
+pub const RANDOM_GRASPS: usize = 400;
+
+/// Runs a detector on one view; returns its grasps and its milliseconds.
+pub fn run_method(
+    method: EvalMethod,
+    scene: &GraspScene,
+    cloud: &PointCloud,
+    view: usize,
+    gripper: &GripperModel,
+    rng: &mut TrialRng,
+) -> (Vec<Grasp>, f64) {
+    let start = Instant::now();
+    let viewpoint = scene.cameras[view].position();
+    let observation = CloudObservation { cloud, target_mask: None, viewpoint };
+    let grasps = match method {
+        EvalMethod::Analytic => {
+            let params = scene_analytic_params();
+            let prepared = prepare_cloud(&observation, &params, rng);
+            detect(&prepared, false, gripper, &params, rng).0
+        }
+        EvalMethod::Oracle => {
+            let params = OracleParams { top_k: 20, ..OracleParams::default() };
+            (0..scene.scene.objects.len()).flat_map(|k| oracle_grasps(&scene.scene, k, gripper, &params, rng)).collect()
+        }
+        EvalMethod::Random => {
+            // The observed points off the table, as the analytic detector sees them.
+            let params = AnalyticParams::default();
+            let prepared = prepare_cloud(&observation, &params, rng);
+            random_grasps(prepared.collider.points(), RANDOM_GRASPS, 0.10, gripper.tcp_to_fingertip_m, rng)
+        }
+    };
+    (grasps, start.elapsed().as_secs_f64() * 1e3)
+}

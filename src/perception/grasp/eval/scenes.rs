@@ -1,0 +1,263 @@
+//! Rendered evaluation scenes in GraspNet's manner: 8-12 objects of one split dropped in
+//! random poses onto the table, settled in Rapier, seen by the camera from a few poses.
+//!
+//! Splits from the catalogue's tags: `seen` draws from the `paper` and `train` objects (14);
+//! `similar` and `novel` have three catalogue objects each, too few for a cluttered scene, so
+//! their scenes hold each of the three at scales 0.9, 1.0 and 1.1 (nine objects): a rescaled
+//! object is a new instance of the same category, which is what both definitions ask for (a
+//! held-out instance of a trained category, an instance of an untrained one).
+
+use std::sync::Arc;
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use crate::assets::{Catalog, Split};
+use crate::error::InputError;
+use crate::math::{Pose3, Quat, Vec3};
+use crate::rng::{Stream, TrialRng, trial_rng};
+use crate::scenario::ObjectPlacement;
+use crate::scenario::spec::{Physics, Placement, Table};
+use crate::scene::{ObjectAsset, Scene, build_scene, settle};
+use crate::sensor::{Camera, CameraConfig};
+
+/// An evaluation split.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum EvalSplit {
+    /// Objects seen in training (catalogue splits `paper` and `train`).
+    Seen,
+    /// New instances of trained categories (`similar`).
+    Similar,
+    /// Categories not trained on (`novel`).
+    Novel,
+}
+
+impl EvalSplit {
+    /// Every split, in table order.
+    pub const ALL: [EvalSplit; 3] = [EvalSplit::Seen, EvalSplit::Similar, EvalSplit::Novel];
+
+    /// The name used in files and tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            EvalSplit::Seen => "seen",
+            EvalSplit::Similar => "similar",
+            EvalSplit::Novel => "novel",
+        }
+    }
+
+    fn code(self) -> u64 {
+        match self {
+            EvalSplit::Seen => 1,
+            EvalSplit::Similar => 2,
+            EvalSplit::Novel => 3,
+        }
+    }
+}
+
+/// Scales of the extra instances of the `similar` and `novel` objects.
+pub const VARIANT_SCALES: [f32; 3] = [0.9, 1.0, 1.1];
+
+/// An object a split's scenes draw from.
+#[derive(Clone, Debug)]
+pub struct SplitObject {
+    /// The asset (mesh scaled, mass scaled by volume); its name is the catalogue's, with
+    /// `_x0.90` for a rescaled instance.
+    pub asset: Arc<ObjectAsset>,
+    /// The catalogue object it was made from.
+    pub base: String,
+    /// Its scale.
+    pub scale: f32,
+}
+
+/// The objects of a split.
+pub fn split_objects(catalog: &Catalog, split: EvalSplit) -> Result<Vec<SplitObject>, InputError> {
+    let (tags, scales): (&[Split], &[f32]) = match split {
+        EvalSplit::Seen => (&[Split::Paper, Split::Train], &[1.0]),
+        EvalSplit::Similar => (&[Split::Similar], &VARIANT_SCALES),
+        EvalSplit::Novel => (&[Split::Novel], &VARIANT_SCALES),
+    };
+    let mut out = Vec::new();
+    for spec in catalog.objects().iter().filter(|o| tags.contains(&o.split)) {
+        let meshes = catalog.load_object(&spec.name)?;
+        for &scale in scales {
+            let s = Vec3::splat(scale);
+            let name = if scale == 1.0 { spec.name.clone() } else { format!("{}_x{scale:.2}", spec.name) };
+            out.push(SplitObject {
+                asset: Arc::new(ObjectAsset {
+                    name,
+                    collision_parts: meshes.collision_parts.iter().map(|m| m.scaled(s)).collect(),
+                    visual: Arc::new(meshes.visual.scaled(s)),
+                    material: spec.material,
+                    mass_kg: spec.mass_kg * scale.powi(3),
+                    friction: spec.friction,
+                    restitution: spec.restitution,
+                }),
+                base: spec.name.clone(),
+                scale,
+            });
+        }
+    }
+    if out.is_empty() {
+        return Err(InputError::new(catalog.path(), "object", format!("no object of split `{}`", split.name())));
+    }
+    Ok(out)
+}
+
+/// How scenes are made.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneSettings {
+    /// Fewest objects in a `seen` scene (default: 8).
+    pub min_objects: usize,
+    /// Most objects in a `seen` scene (default: 12; `similar` and `novel` scenes hold all nine).
+    pub max_objects: usize,
+    /// The drop region on the table, metres (default: 0.30 x 0.24).
+    pub region_m: [f32; 2],
+    /// Camera views per scene (default: 4).
+    pub views: usize,
+    /// Longest settling, simulated seconds (default: 4).
+    pub settle_max_s: f32,
+}
+
+impl Default for SceneSettings {
+    fn default() -> Self {
+        Self { min_objects: 8, max_objects: 12, region_m: [0.30, 0.24], views: 4, settle_max_s: 4.0 }
+    }
+}
+
+/// A settled evaluation scene and its cameras.
+pub struct GraspScene {
+    /// The split.
+    pub split: EvalSplit,
+    /// Its index in the split.
+    pub index: usize,
+    /// The settled world (table and objects, no robot).
+    pub scene: Scene,
+    /// For each scene object, its index in the split's objects.
+    pub members: Vec<usize>,
+    /// The camera of each view.
+    pub cameras: Vec<Camera>,
+}
+
+/// The key scene `index` of `split` draws its random streams with.
+pub fn scene_key(split: EvalSplit, index: usize) -> u64 {
+    1_000_000 * split.code() + index as u64
+}
+
+/// A uniformly random rotation (Shoemake's method).
+fn random_rotation(rng: &mut TrialRng) -> Quat {
+    let (u1, u2, u3): (f32, f32, f32) = (rng.random(), rng.random(), rng.random());
+    let tau = std::f32::consts::TAU;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    Quat::from_xyzw(a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos()).normalize()
+}
+
+/// Builds and settles scene `index` of a split (deterministic for the seed and the index).
+pub fn build_grasp_scene(
+    objects: &[SplitObject],
+    split: EvalSplit,
+    seed: u64,
+    index: usize,
+    settings: &SceneSettings,
+) -> GraspScene {
+    let key = scene_key(split, index);
+    let mut rng = trial_rng(seed, key, Stream::Placement);
+    let mut members: Vec<usize> = (0..objects.len()).collect();
+    // A random order (and for `seen`, a random subset of 8-12).
+    for i in 0..members.len() {
+        let j = rng.random_range(i..members.len());
+        members.swap(i, j);
+    }
+    if split == EvalSplit::Seen {
+        let n = rng.random_range(settings.min_objects..=settings.max_objects).min(members.len());
+        members.truncate(n);
+    }
+    let table = Table::default();
+    let physics = Physics::default();
+    let placement = Placement { region_size_m: settings.region_m, ..Placement::default() };
+    let mut scene = None;
+    for _attempt in 0..5 {
+        let mut s = drop_objects(objects, &members, &table, &physics, settings, &mut rng);
+        settle(&mut s, settings.settle_max_s, &placement);
+        let on_table = (0..s.objects.len()).all(|k| {
+            let p = s.object_pose(k).translation;
+            p.z > -0.01 && p.x.abs() < 0.5 * table.size_m[0] && p.y.abs() < 0.5 * table.size_m[1]
+        });
+        let done = on_table && s.is_finite();
+        scene = Some(s);
+        if done {
+            break;
+        }
+    }
+    let scene = scene.expect("at least one attempt");
+    let cameras = scene_cameras(&scene, seed, key, settings.views);
+    GraspScene { split, index, scene, members, cameras }
+}
+
+/// The objects in random poses above the region, each clear of those dropped before it.
+fn drop_objects(
+    objects: &[SplitObject],
+    members: &[usize],
+    table: &Table,
+    physics: &Physics,
+    settings: &SceneSettings,
+    rng: &mut TrialRng,
+) -> Scene {
+    let placed: Vec<(Arc<ObjectAsset>, ObjectPlacement)> = members
+        .iter()
+        .map(|&m| {
+            let a = objects[m].asset.clone();
+            let name = a.name.clone();
+            (a, ObjectPlacement { object: name, position_m: [0.0, 0.0], yaw_rad: 0.0 })
+        })
+        .collect();
+    let mut scene = build_scene(physics, table, &placed, 0.0, &[]);
+    let mut boxes: Vec<(Vec3, Vec3)> = Vec::new();
+    for (k, &m) in members.iter().enumerate() {
+        let rotation = random_rotation(rng);
+        let x = rng.random_range(-0.5..0.5) * settings.region_m[0];
+        let y = rng.random_range(-0.5..0.5) * settings.region_m[1];
+        let mesh = &objects[m].asset.visual;
+        let (mut lo, mut hi) = (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN));
+        for p in &mesh.positions {
+            let q = rotation * *p;
+            lo = lo.min(q);
+            hi = hi.max(q);
+        }
+        let (lo, hi) = (lo + Vec3::new(x, y, 0.0), hi + Vec3::new(x, y, 0.0));
+        // Above everything dropped before it that it overlaps in plan view.
+        let floor = boxes
+            .iter()
+            .filter(|(blo, bhi)| lo.x < bhi.x && hi.x > blo.x && lo.y < bhi.y && hi.y > blo.y)
+            .map(|(_, bhi)| bhi.z)
+            .fold(0.0f32, f32::max);
+        let z = floor + 0.005 - lo.z;
+        boxes.push((Vec3::new(lo.x, lo.y, lo.z + z), Vec3::new(hi.x, hi.y, hi.z + z)));
+        let body = scene.objects[k].body;
+        scene.world.bodies[body].set_position(Pose3::from_parts(Vec3::new(x, y, z), rotation), true);
+    }
+    scene
+}
+
+/// Cameras around the scene: azimuths spread evenly from a random start, elevations 50-80
+/// deg, 0.5-0.65 m from the middle of the objects, looking at it.
+fn scene_cameras(scene: &Scene, seed: u64, key: u64, views: usize) -> Vec<Camera> {
+    let mut rng = trial_rng(seed, key, Stream::Dataset);
+    let n = scene.objects.len().max(1) as f32;
+    let mid = (0..scene.objects.len()).map(|k| scene.object_pose(k).translation).fold(Vec3::ZERO, |s, p| s + p) / n;
+    let target = Vec3::new(mid.x, mid.y, 0.03);
+    let config = CameraConfig::default();
+    let start = rng.random_range(0.0..std::f32::consts::TAU);
+    (0..views)
+        .map(|j| {
+            let azimuth = start + std::f32::consts::TAU * j as f32 / views.max(1) as f32;
+            let elevation = rng.random_range(50f32..80.0).to_radians();
+            let distance = rng.random_range(0.5f32..0.65);
+            let eye = target
+                + distance
+                    * Vec3::new(elevation.cos() * azimuth.cos(), elevation.cos() * azimuth.sin(), elevation.sin());
+            let look = target + Vec3::new(rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02), 0.0);
+            config.camera(Camera::optical_look_at(eye, look, Vec3::Z)).expect("the default camera is valid")
+        })
+        .collect()
+}
