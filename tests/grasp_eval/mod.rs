@@ -1,0 +1,175 @@
+//! Grasp evaluation with known answers: force closure of box pinches, collisions with the
+//! table, the graspnetAPI top-k selection, and the ordering oracle > analytic > random on the
+//! same rendered scenes.
+
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+
+use graspbench::assets::Catalog;
+use graspbench::geometry::{Material, TriMesh};
+use graspbench::math::{Pose3, Quat, Vec3};
+use graspbench::perception::grasp::Grasp;
+use graspbench::perception::grasp::eval::evaluate::{EvalObject, EvalSettings, EvalView, Grade};
+use graspbench::perception::grasp::eval::methods::EvalMethod;
+use graspbench::perception::grasp::eval::scenes::{EvalSplit, SceneSettings};
+use graspbench::perception::grasp::eval::split_eval::{SplitData, evaluate_scenes};
+use graspbench::perception::grasp::friction::min_friction;
+use graspbench::perception::grasp::gripper_model::GripperModel;
+use graspbench::perception::grasp::label_index::LabelIndex;
+use graspbench::perception::grasp::label_store::LabelCache;
+use graspbench::perception::grasp::labels::{LabelParams, generate_labels};
+use graspbench::perception::grasp::pads::{PadWindow, PinchAxes, pad_contact_with};
+use graspbench::perception::grasp::surface_points::SurfacePoints;
+use graspbench::robot::Robot;
+use graspbench::scenario::ObjectPlacement;
+use graspbench::scenario::spec::{Physics, Table};
+use graspbench::scene::{ObjectAsset, Scene, build_scene};
+
+fn gripper() -> GripperModel {
+    GripperModel::from_robot(&Robot::load(Path::new("assets/robots/kr5_ag95.toml")).expect("robot loads"))
+}
+
+/// A 5 x 4 x 6 cm box resting on the table at the origin (its faces along x, y, z).
+const BOX_M: [f32; 3] = [0.05, 0.04, 0.06];
+
+fn box_mesh() -> TriMesh {
+    TriMesh::cuboid(Vec3::from_array(BOX_M)).transformed(&Pose3::from_translation(Vec3::new(0.0, 0.0, 0.5 * BOX_M[2])))
+}
+
+/// The box alone on the table, and its ground truth for grading.
+fn box_scene(gripper: &GripperModel) -> (Scene, Vec<EvalObject>, SurfacePoints) {
+    let mesh = box_mesh();
+    let asset = Arc::new(ObjectAsset {
+        name: "box".into(),
+        collision_parts: vec![mesh.clone()],
+        visual: Arc::new(mesh.clone()),
+        material: Material::plain([0.5, 0.5, 0.5]),
+        mass_kg: 0.1,
+        friction: 0.6,
+        restitution: 0.0,
+    });
+    let placement = ObjectPlacement { object: "box".into(), position_m: [0.0, 0.0], yaw_rad: 0.0 };
+    let mut scene = build_scene(&Physics::default(), &Table::default(), &[(asset, placement)], 0.0, &[]);
+    // One step builds the broad phase that collision queries read.
+    scene.step();
+    let pose = scene.object_pose(0);
+    // The box's labels, made once for all the tests here.
+    static LABELS: OnceLock<Arc<LabelIndex>> = OnceLock::new();
+    let labels = LABELS
+        .get_or_init(|| {
+            let params = LabelParams { points: 120, views: 200, surface_samples: 1200, ..LabelParams::default() };
+            Arc::new(LabelIndex::new(&generate_labels(&mesh, gripper, &params)))
+        })
+        .clone();
+    let dense = SurfacePoints::sample(&mesh, 6000, 1);
+    let object = EvalObject {
+        world_from_object: pose,
+        labels,
+        model_points: dense.voxelized(0.008).points.iter().map(|p| pose.transform_point(*p)).collect(),
+    };
+    (scene, vec![object], dense.transformed(&pose))
+}
+
+/// A top-down pinch of the box at mid-height, closing along `closing`.
+fn pinch(closing: Vec3, center_z: f32, width_m: f32) -> Grasp {
+    Grasp { center_m: Vec3::new(0.0, 0.0, center_z), approach: -Vec3::Z, closing, width_m, depth_m: 0.01, score: 1.0 }
+}
+
+/// The coefficient the pinch needs, straight from the true surface (no labels).
+fn direct_friction(surface: &SurfacePoints, g: &Grasp, gripper: &GripperModel) -> Option<f32> {
+    let c = pad_contact_with(
+        &surface.points,
+        &surface.normals,
+        g.center_m,
+        &PinchAxes::new(g.approach, g.closing),
+        &PadWindow::of(gripper),
+        0.0,
+    )?;
+    min_friction(c.cone_angle_rad)
+}
+
+#[test]
+fn a_box_pinch_across_parallel_faces_holds_at_mu_0_2() {
+    let gripper = gripper();
+    let (scene, objects, surface) = box_scene(&gripper);
+    let view = EvalView { scene: &scene, objects: &objects, gripper: &gripper, settings: EvalSettings::default() };
+    let g = pinch(Vec3::X, 0.03, BOX_M[0]);
+    assert_eq!(direct_friction(&surface, &g, &gripper), Some(0.2));
+    assert_eq!(view.grade(&g, 0), Grade::Friction(0.2));
+    // Across the other pair of faces too.
+    let g = pinch(Vec3::Y, 0.03, BOX_M[1]);
+    assert_eq!(view.grade(&g, 0), Grade::Friction(0.2));
+}
+
+#[test]
+fn the_same_pinch_turned_45_degrees_fails_at_mu_0_4() {
+    let gripper = gripper();
+    let (scene, objects, surface) = box_scene(&gripper);
+    let view = EvalView { scene: &scene, objects: &objects, gripper: &gripper, settings: EvalSettings::default() };
+    // Turned 45 deg about the approach: the pads meet the box's vertical edges, where the
+    // faces they touch make 45 deg with the squeeze (needs mu >= tan 45 deg = 1).
+    let closing = Quat::from_rotation_z(45f32.to_radians()) * Vec3::X;
+    let diagonal = (BOX_M[0] + BOX_M[1]) / 2f32.sqrt();
+    let g = pinch(closing, 0.03, diagonal);
+    let direct = direct_friction(&surface, &g, &gripper);
+    assert!(direct.is_none_or(|mu| mu > 0.4), "{direct:?}");
+    let grade = view.grade(&g, 0);
+    assert!(grade.friction().is_none_or(|mu| mu > 0.4), "{grade:?}");
+    // In the AP it counts at no coefficient up to 0.4.
+    let result = view.evaluate(&[g]);
+    assert_eq!(result.table.rows[0][0], 0.0);
+    assert_eq!(result.table.rows[0][1], 0.0);
+}
+
+#[test]
+fn a_grasp_through_the_table_collides() {
+    let gripper = gripper();
+    let (scene, objects, _) = box_scene(&gripper);
+    let view = EvalView { scene: &scene, objects: &objects, gripper: &gripper, settings: EvalSettings::default() };
+    // The tcp 5 mm above the table puts the fingertips 5 mm into it.
+    assert_eq!(view.grade(&pinch(Vec3::X, 0.005, BOX_M[0]), 0), Grade::Collision);
+    // From below, through the slab.
+    let below = Grasp { approach: Vec3::Z, center_m: Vec3::new(0.0, 0.0, 0.02), ..pinch(Vec3::X, 0.0, BOX_M[0]) };
+    assert_eq!(view.grade(&below, 0), Grade::Collision);
+    // A pinch of the empty air beside the box holds nothing.
+    let air = Grasp { center_m: Vec3::new(0.2, 0.0, 0.05), ..pinch(Vec3::X, 0.0, BOX_M[0]) };
+    assert_eq!(view.grade(&air, 0), Grade::Empty);
+}
+
+#[test]
+fn only_each_objects_best_ten_are_graded() {
+    let gripper = gripper();
+    let (scene, objects, _) = box_scene(&gripper);
+    // NMS off, so that all 30 copies of a good pinch reach the selection.
+    let settings = EvalSettings { nms_m: 0.0, ..EvalSettings::default() };
+    let view = EvalView { scene: &scene, objects: &objects, gripper: &gripper, settings };
+    let grasps: Vec<Grasp> =
+        (0..30).map(|k| Grasp { score: 1.0 - 0.01 * k as f32, ..pinch(Vec3::X, 0.03, BOX_M[0]) }).collect();
+    let result = view.evaluate(&grasps);
+    assert_eq!(result.grades.len(), 10);
+    assert!(result.grades.iter().all(|g| *g == Grade::Friction(0.2)), "{:?}", result.grades);
+    // Precision@k divides by k up to 50: 10 of 50 at k = 50, all of them up to k = 10.
+    assert_eq!(result.table.rows[9][0], 1.0);
+    assert!((result.table.rows[49][0] - 0.2).abs() < 1e-12);
+    // With NMS on they are one grasp.
+    let view = EvalView { settings: EvalSettings::default(), ..view };
+    assert_eq!(view.evaluate(&grasps).grades.len(), 1);
+}
+
+#[test]
+fn on_seen_scenes_oracle_beats_analytic_beats_random() {
+    let catalog = Catalog::load(Path::new("assets/objects/catalog.toml")).expect("catalogue loads");
+    let gripper = gripper();
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let cache = LabelCache::new(dir.path());
+    let data = SplitData::load(&catalog, EvalSplit::Seen, &gripper, &LabelParams::small(), &cache, &|_| {})
+        .expect("the seen split loads");
+    let scenes = data.scenes(7, 1, &SceneSettings { views: 2, ..SceneSettings::default() });
+    assert!((8..=12).contains(&scenes[0].scene.objects.len()));
+    let settings = EvalSettings::default();
+    let ap = |m: EvalMethod| evaluate_scenes(&data, &scenes, &gripper, m, &settings, 7);
+    let (oracle, analytic, random) = (ap(EvalMethod::Oracle), ap(EvalMethod::Analytic), ap(EvalMethod::Random));
+    let aps = (oracle.ap.ap, analytic.ap.ap, random.ap.ap);
+    assert!(aps.0 > aps.1 && aps.1 > aps.2, "oracle, analytic, random AP: {aps:?}");
+    assert!(aps.2 < 5.0, "random AP {}", aps.2);
+}
