@@ -153,6 +153,8 @@ pub enum BenchTarget {
     Physics,
     /// RGB + depth + segmentation frames, back-projection, noise, the cloud pipeline.
     Render,
+    /// The analytic grasp detector on paper-table4 observations.
+    Grasp,
 }
 
 /// Arguments of `graspbench bench`.

@@ -11,6 +11,7 @@ use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind, Verdict};
 use crate::perception::grasp::Grasp;
 use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, analytic_grasps};
+use crate::perception::grasp::free_space::DepthView;
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
 use crate::report::{PhaseRecord, TrialRecord};
 use crate::rng::{Stream, trial_rng};
@@ -206,8 +207,12 @@ fn trial_body(
             let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
             let cloud =
                 PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera);
-            let observation =
-                CloudObservation { cloud: &cloud, target_mask: Some(&target_mask), viewpoint: camera.position() };
+            let observation = CloudObservation {
+                cloud: &cloud,
+                target_mask: Some(&target_mask),
+                viewpoint: camera.position(),
+                depth: Some(DepthView { camera: &camera, depth_m: &frame.depth_m }),
+            };
             let params = AnalyticParams {
                 pregrasp_m: s.motion.pregrasp_m,
                 max_tilt_deg: s.motion.max_approach_tilt_deg,

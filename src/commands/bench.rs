@@ -1,8 +1,9 @@
-//! `graspbench bench physics|... [--runs N] [--json]`: medians over repeated runs, in one
+//! `graspbench bench physics|render|grasp [--runs N] [--json]`: medians over repeated runs, in one
 //! run beside the peers' figures measured on this kind of machine (shared/DESIGN.md).
 
 use std::path::Path;
 
+use crate::bench::grasp::analytic_suite;
 use crate::bench::physics::{bench_paper_grasp, bench_peer};
 use crate::bench::render::render_suite;
 use crate::bench::{BenchRow, markdown_table};
@@ -38,6 +39,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             let robot = Robot::load(Path::new("assets/robots/kr5_ag95.toml"))?;
             let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
             render_suite(&robot, &harness, args.runs)
+        }
+        BenchTarget::Grasp => {
+            let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
+            // One trial of each group.
+            analytic_suite(&harness, &[0, 20, 40, 60, 80, 100], args.runs.div_ceil(6).max(1))
         }
     };
     if args.json {

@@ -14,7 +14,9 @@
 //! 5. Quality: cone margin, verticality of the approach, centring on the target, and how much
 //!    of the pads' length the target fills (pads down its side, not pinching its top).
 //! 6. Collision, model-free: no observed point inside the gripper's inflated boxes along the
-//!    approach, no other object's point between the pads, every box corner above the table.
+//!    approach, no other object's point between the pads, every box corner above the table,
+//!    and the fingers in space the camera saw to be free ([`DepthView::hidden`]): a single
+//!    view shows no object's far side.
 //!
 //! Rule 4 of the simulation: this sees only the noisy depth (as a cloud), the camera's
 //! position and the grounding mask; nothing of the scene's ground truth.
@@ -24,6 +26,7 @@ use rayon::prelude::*;
 
 use super::antipodal::sample_in_cone;
 use super::cloud_collision::{CloudCollider, CollisionQuery};
+use super::free_space::{DepthView, box_surface_samples};
 use super::grasp::Grasp;
 use super::gripper_model::GripperModel;
 use super::pads::{PadWindow, PinchAxes, SlabExtent, patch_slopes_by, slab_extents_by};
@@ -73,6 +76,13 @@ pub struct AnalyticParams {
     pub clearance_m: f32,
     /// Clearance every gripper box corner keeps above the table plane, metres (default: 0.004).
     pub table_margin_m: f32,
+    /// A finger point more than this behind the observed depth at its pixel is hidden
+    /// space, metres (default: 0.01).
+    pub hidden_margin_m: f32,
+    /// Largest share of a finger's points that may be hidden (default: 0.2): a finger
+    /// partly in an object's shadow is common and harmless (the gripper is large beside small
+    /// objects), a finger through an object's unseen back is hidden all along.
+    pub max_hidden_fraction: f32,
     /// Points this close to the table plane are the table's, metres (default: 0.006).
     pub table_band_m: f32,
     /// Scene points farther than this from the target's bounds are left out, metres
@@ -98,6 +108,8 @@ impl Default for AnalyticParams {
             min_support: 8,
             clearance_m: 0.003,
             table_margin_m: 0.004,
+            hidden_margin_m: 0.01,
+            max_hidden_fraction: 0.2,
             table_band_m: 0.006,
             crop_m: 0.25,
         }
@@ -113,11 +125,14 @@ pub struct CloudObservation<'a> {
     pub target_mask: Option<&'a [bool]>,
     /// The camera's position in the world (normals face it).
     pub viewpoint: Vec3,
+    /// The depth image and its camera, for the free-space test (none: every point not in the
+    /// cloud counts as free).
+    pub depth: Option<DepthView<'a>>,
 }
 
 /// The observed cloud split for detection: the table plane, the target's points with normals,
 /// the collision cloud.
-pub struct PreparedCloud {
+pub struct PreparedCloud<'a> {
     /// The table, when found.
     pub plane: Option<TablePlane>,
     /// The target's points (downsampled).
@@ -126,10 +141,12 @@ pub struct PreparedCloud {
     pub target_normals: Vec<Vec3>,
     /// Every object point (downsampled), for collisions.
     pub collider: CloudCollider,
+    /// The depth image, for the free-space test.
+    pub depth: Option<DepthView<'a>>,
 }
 
 /// Prepares a frame's cloud (steps 1 and 2 of the module doc).
-pub fn prepare_cloud(obs: &CloudObservation, params: &AnalyticParams, rng: &mut TrialRng) -> PreparedCloud {
+pub fn prepare_cloud<'a>(obs: &CloudObservation<'a>, params: &AnalyticParams, rng: &mut TrialRng) -> PreparedCloud<'a> {
     let cloud = obs.cloud;
     let plane = fit_table_plane(&cloud.points, &PlaneFit::default(), rng);
     let above = |p: Vec3| plane.is_none_or(|pl| pl.height(p) >= params.table_band_m);
@@ -169,6 +186,7 @@ pub fn prepare_cloud(obs: &CloudObservation, params: &AnalyticParams, rng: &mut 
         target: target.points,
         target_normals: target.normals,
         collider: CloudCollider::new(objects.points, is_target, plane),
+        depth: obs.depth,
     }
 }
 
@@ -193,6 +211,8 @@ pub struct DetectionStats {
     pub checked: usize,
     /// Checked candidates that collided.
     pub collided: usize,
+    /// Of those, candidates whose fingers were in hidden space.
+    pub hidden: usize,
 }
 
 impl std::ops::AddAssign for DetectionStats {
@@ -320,6 +340,17 @@ pub fn detect(
             let side = (b.min.y + b.max.y).signum();
             [(b.min.x, b.min.y), (b.min.x, b.max.y), (b.max.x, b.min.y), (b.max.x, b.max.y)]
                 .map(|(x, y)| (Vec3::new(x, y, b.max.z), side))
+        })
+        .collect();
+    // Points on the fingers' boxes (closed, with the side each opens to), for the free-space
+    // test.
+    let finger_samples: Vec<(Vec3, f32)> = gripper
+        .aabbs_at(0.0, 0.0)
+        .iter()
+        .filter(|b| b.max.z >= window.z_max)
+        .flat_map(|b| {
+            let side = (b.min.y + b.max.y).signum();
+            box_surface_samples(b, 0.008).into_iter().map(move |p| (p, side))
         })
         .collect();
     let per_seed: Vec<(Vec<Fit>, Vec<u32>, DetectionStats)> = seeds
@@ -480,7 +511,9 @@ pub fn detect(
         }
         checks += 1;
         let per_finger_m = (0.5 * width + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
-        if collides(&prepared.collider, gripper, &window, &g, per_finger_m, params) {
+        let hidden = in_hidden_space(prepared, &finger_samples, &g, per_finger_m, params);
+        stats.hidden += hidden as usize;
+        if hidden || collides(&prepared.collider, gripper, &window, &g, per_finger_m, params) {
             stats.collided += 1;
             continue;
         }
@@ -488,6 +521,28 @@ pub fn detect(
     }
     stats.checked = checks;
     (kept, stats)
+}
+
+/// Whether more than `max_hidden_fraction` of either opened finger's points at the grasp lie
+/// in space the camera did not see (step 6).
+fn in_hidden_space(
+    prepared: &PreparedCloud,
+    finger_samples: &[(Vec3, f32)],
+    grasp: &Grasp,
+    per_finger_m: f32,
+    params: &AnalyticParams,
+) -> bool {
+    let Some(depth) = &prepared.depth else { return false };
+    let pose = grasp.world_from_tcp();
+    // [hidden, total] for the finger at -y and at +y.
+    let mut counts = [[0usize; 2]; 2];
+    for (p, side) in finger_samples {
+        let q = pose.transform_point(Vec3::new(p.x, p.y + side * per_finger_m, p.z));
+        let c = &mut counts[(*side > 0.0) as usize];
+        c[1] += 1;
+        c[0] += depth.hidden(q, params.hidden_margin_m) as usize;
+    }
+    counts.iter().any(|[hidden, total]| *hidden as f32 > params.max_hidden_fraction * *total as f32)
 }
 
 /// Whether a grasp collides with the observed cloud or the table (step 6).

@@ -5,6 +5,7 @@ pub mod antipodal;
 pub mod cloud_collision;
 pub mod collision;
 pub mod eval;
+pub mod free_space;
 pub mod friction;
 #[allow(clippy::module_inception)]
 pub mod grasp;

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::scenes::GraspScene;
 use crate::perception::grasp::Grasp;
 use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, detect, prepare_cloud};
+use crate::perception::grasp::free_space::DepthView;
 use crate::perception::grasp::gripper_model::GripperModel;
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
 use crate::perception::grasp::random::random_grasps;
@@ -56,13 +57,19 @@ pub fn run_method(
     method: EvalMethod,
     scene: &GraspScene,
     cloud: &PointCloud,
+    depth_m: &[f32],
     view: usize,
     gripper: &GripperModel,
     rng: &mut TrialRng,
 ) -> (Vec<Grasp>, f64) {
     let start = Instant::now();
-    let viewpoint = scene.cameras[view].position();
-    let observation = CloudObservation { cloud, target_mask: None, viewpoint };
+    let camera = &scene.cameras[view];
+    let observation = CloudObservation {
+        cloud,
+        target_mask: None,
+        viewpoint: camera.position(),
+        depth: Some(DepthView { camera, depth_m }),
+    };
     let grasps = match method {
         EvalMethod::Analytic => {
             let params = scene_analytic_params();

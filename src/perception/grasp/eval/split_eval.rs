@@ -191,7 +191,7 @@ pub fn evaluate_scenes(
         for v in 0..scene.cameras.len() {
             let rendered = render_view(data, scene, seed, v);
             let mut rng = trial_rng(seed, view_key(scene, v), Stream::Perception);
-            let (grasps, t) = run_method(method, scene, &rendered.cloud, v, gripper, &mut rng);
+            let (grasps, t) = run_method(method, scene, &rendered.cloud, &rendered.frame.depth_m, v, gripper, &mut rng);
             ms.push(t);
             let result = view.evaluate(&grasps);
             graded += result.grades.len();
