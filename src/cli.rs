@@ -39,6 +39,21 @@ pub enum Command {
     /// Render a trial's settled scene from the observation pose: RGB, depth, segmentation,
     /// point cloud and camera files.
     Render(RenderArgs),
+    /// Open a trial's MCAP trace in the Rerun viewer, or convert it to a Rerun recording.
+    View(ViewArgs),
+}
+
+/// Arguments of `graspbench view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// The trace (`DIR/traces/trial_NNNN.mcap`).
+    pub trace: PathBuf,
+    /// Convert to a Rerun recording even when a `rerun` viewer is on PATH.
+    #[arg(long)]
+    pub convert: bool,
+    /// Where the converted recording goes (default: the trace's path with `.rrd`).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench render`.
@@ -166,6 +181,13 @@ pub struct RunArgs {
     /// With --dry-run: print each trial's plan as one JSON line, drop poses included.
     #[arg(long)]
     pub json: bool,
+    /// Write no MCAP traces (by default every trial gets `DIR/traces/trial_NNNN.mcap`).
+    #[arg(long)]
+    pub no_trace: bool,
+    /// Also write a native Rerun recording of the trials run, one entity tree per trial
+    /// (needs the `rerun` feature, on by default).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench settle`.
@@ -191,6 +213,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Gate(args) => commands::gate::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Render(args) => commands::render::run(&args),
+        Command::View(args) => commands::view::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

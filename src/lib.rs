@@ -40,4 +40,5 @@ pub mod bench;
 pub mod cli;
 pub mod commands;
 pub mod harness;
+pub mod trace;
 pub mod trial;

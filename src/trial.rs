@@ -70,9 +70,15 @@ pub struct Perception {
     pub grasps: GraspSource,
 }
 
-/// Observes a trial as it runs (for traces): the settled scene, the candidate grasps and the
-/// chosen one, every physics step of the execution, and the record.
+/// Observes a trial as it runs (for traces): the plan, the settled scene, the camera's frame,
+/// the candidate grasps and the chosen one, every physics step of the execution, and the record.
+///
+/// Every hook has an empty default, so an observer implements only what it records. The hooks
+/// come in the order of the trial; a trial that ends early (nothing in view, no grasp) skips the
+/// later ones, but [`TrialObserver::finished`] always comes last.
 pub trait TrialObserver {
+    /// Before anything is built: the trial's plan (target, distractors, instruction).
+    fn started(&mut self, _plan: &TrialPlan) {}
     /// After settling, before anything moves.
     fn settled(&mut self, _scene: &Scene, _driver: &ArmDriver) {}
     /// The camera's frame at the observation pose (with sensor noise) and the camera.
@@ -81,6 +87,9 @@ pub trait TrialObserver {
     fn grasps(&mut self, _candidates: &[Grasp], _chosen: Option<usize>) {}
     /// After every physics step of the execution.
     fn step(&mut self, _scene: &Scene, _driver: &ArmDriver, _phase: &str) {}
+    /// The finished record (the outcome), once, at the end; also for a trial that raised, when
+    /// its caller catches the panic (see `graspbench run`).
+    fn finished(&mut self, _record: &TrialRecord) {}
 }
 
 /// An observer that records nothing.
@@ -96,6 +105,7 @@ pub fn run_trial(
     observer: &mut dyn TrialObserver,
 ) -> TrialRecord {
     let start = Instant::now();
+    observer.started(plan);
     let mut timings = BTreeMap::new();
     let mut record = TrialRecord {
         index: plan.index,
@@ -121,6 +131,7 @@ pub fn run_trial(
     record.evidence = verdict.evidence;
     timings.insert("total".into(), ms(start));
     record.timings_ms = timings;
+    observer.finished(&record);
     record
 }
 

@@ -9,5 +9,6 @@ pub mod render;
 pub mod run;
 pub mod settle;
 mod shard;
+pub mod view;
 
 pub use shard::resolve_shard;

@@ -1,6 +1,10 @@
 //! `graspbench run`: runs the trials of a scenario in parallel, appending each finished trial
 //! to `trials.jsonl`, resuming a folder that holds finished trials, and writing the summary,
 //! the Table-4-style report and the plot. With `--dry-run`, prints the trial plan.
+//!
+//! Every trial run gets an MCAP trace, `DIR/traces/trial_NNNN.mcap` (unless `--no-trace`),
+//! written as it runs and closed when it ends, also when it raised; `--rerun FILE.rrd` adds
+//! a native Rerun recording of the trials run, one entity tree per trial.
 
 use std::collections::BTreeSet;
 use std::io::{IsTerminal, Write};
@@ -21,7 +25,44 @@ use crate::report::output::{RunIdentity, write_reports};
 use crate::report::summary::table_markdown;
 use crate::report::{RunInfo, TrialRecord};
 use crate::scenario::select_trials;
-use crate::trial::{GraspSource, Grounding, NoObserver, Perception, run_trial};
+use crate::trace::{McapTrace, Observers, TraceError, TraceOptions};
+use crate::trial::{GraspSource, Grounding, Perception, TrialObserver, run_trial};
+
+/// What each trial records besides its line in `trials.jsonl`.
+struct Tracing {
+    /// The run folder, when MCAP traces are written into its `traces/`.
+    run_dir: Option<PathBuf>,
+    options: TraceOptions,
+    /// The Rerun recording every trial logs into.
+    #[cfg(feature = "rerun")]
+    rerun: Option<rerun::RecordingStream>,
+}
+
+#[cfg(feature = "rerun")]
+fn open_rerun(path: Option<&Path>) -> anyhow::Result<Option<rerun::RecordingStream>> {
+    let Some(path) = path else { return Ok(None) };
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let rec = rerun::RecordingStreamBuilder::new("graspbench")
+        .save(path)
+        .with_context(|| format!("creating the Rerun recording {}", path.display()))?;
+    Ok(Some(rec))
+}
+
+#[cfg(not(feature = "rerun"))]
+fn check_rerun(path: Option<&Path>) -> anyhow::Result<()> {
+    match path {
+        Some(p) => Err(InputError::new(
+            p,
+            "--rerun",
+            "this graspbench was built without the `rerun` feature: rebuild with default features, \
+             or open the MCAP traces (DIR/traces/*.mcap) in Rerun or Foxglove",
+        )
+        .into()),
+        None => Ok(()),
+    }
+}
 
 /// Runs the command.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
@@ -49,6 +90,18 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         grasps: args.grasps.name().into(),
     };
     prepare_folder(&out, &identity)?;
+    #[cfg(not(feature = "rerun"))]
+    check_rerun(args.rerun.as_deref())?;
+    let tracing = Tracing {
+        run_dir: (!args.no_trace).then(|| out.clone()),
+        options: TraceOptions::default(),
+        #[cfg(feature = "rerun")]
+        rerun: open_rerun(args.rerun.as_deref())?,
+    };
+    if !args.no_trace {
+        let dir = out.join("traces");
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
     let trials_path = out.join("trials.jsonl");
     let (done, torn) = read_records::<TrialRecord>(&trials_path)?;
     let finished: BTreeSet<usize> = done.iter().map(|r| r.index).collect();
@@ -60,18 +113,24 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     let progress = Progress::new(todo.len(), done.iter().filter(|r| selected.contains(&r.index)).count());
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.jobs.unwrap_or(0)).build()?;
-    let results: Vec<std::io::Result<()>> = pool.install(|| {
+    let results: Vec<(std::io::Result<()>, Option<TraceError>)> = pool.install(|| {
         todo.par_iter()
             .map(|&i| {
-                let record = run_guarded(&harness, i, perception);
+                let (record, trace) = run_guarded(&harness, i, perception, &tracing);
                 progress.finished(&record);
-                writer.lock().expect("writer lock").append(&record)
+                (writer.lock().expect("writer lock").append(&record), trace.err())
             })
             .collect()
     });
     progress.done();
-    for r in results {
+    let mut trace_errors = Vec::new();
+    for (r, trace) in results {
         r.with_context(|| format!("writing {}", trials_path.display()))?;
+        trace_errors.extend(trace);
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(rec) = &tracing.rerun {
+        rec.flush_blocking().context("writing the Rerun recording")?;
     }
     let wall_s = start.elapsed().as_secs_f64();
 
@@ -91,22 +150,69 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         write_reports(&out, &info, &records).with_context(|| format!("writing reports into {}", out.display()))?;
     println!("{}", table_markdown(&summary));
     println!("wrote {} ({:.1} s)", out.display(), wall_s);
+    if !trace_errors.is_empty() {
+        for e in &trace_errors {
+            eprintln!("trace not written: {e}");
+        }
+        bail!(
+            "{} of {} traces could not be written (the trials themselves are recorded)",
+            trace_errors.len(),
+            todo.len()
+        );
+    }
     Ok(())
 }
 
-/// Runs one trial; a panic inside it becomes an `error` record and the batch goes on.
-fn run_guarded(harness: &Harness, index: usize, perception: Perception) -> TrialRecord {
+/// Runs one trial with its traces; a panic inside it becomes an `error` record (which its
+/// traces get too, and are closed properly) and the batch goes on.
+fn run_guarded(
+    harness: &Harness,
+    index: usize,
+    perception: Perception,
+    tracing: &Tracing,
+) -> (TrialRecord, Result<(), TraceError>) {
+    let mut mcap = match &tracing.run_dir {
+        Some(dir) => match McapTrace::create(&McapTrace::path_in(dir, index), tracing.options) {
+            Ok(t) => Some(t),
+            Err(e) => return (run_observed(harness, index, perception, &mut Observers::default()), Err(e)),
+        },
+        None => None,
+    };
+    #[cfg(feature = "rerun")]
+    let mut rerun =
+        tracing.rerun.clone().map(|rec| crate::trace::rerun_trace::RerunTrace::new(rec, index, tracing.options));
+    let mut observers = Observers::default();
+    if let Some(m) = mcap.as_mut() {
+        observers.all.push(m);
+    }
+    #[cfg(feature = "rerun")]
+    if let Some(r) = rerun.as_mut() {
+        observers.all.push(r);
+    }
+    let record = run_observed(harness, index, perception, &mut observers);
+    drop(observers);
+    let trace = mcap.map_or(Ok(()), |m| m.finish().map(|_| ()));
+    (record, trace)
+}
+
+/// Runs one trial; a panic inside it becomes an `error` record, which the observer is told as
+/// the trial's end.
+fn run_observed(
+    harness: &Harness,
+    index: usize,
+    perception: Perception,
+    observer: &mut dyn TrialObserver,
+) -> TrialRecord {
     let plan = &harness.plans[index];
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        run_trial(harness, plan, perception, &mut NoObserver)
-    }));
+    let result =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_trial(harness, plan, perception, &mut *observer)));
     result.unwrap_or_else(|panic| {
         let message = panic
             .downcast_ref::<String>()
             .cloned()
             .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
             .unwrap_or_else(|| "unknown panic".into());
-        TrialRecord {
+        let record = TrialRecord {
             index: plan.index,
             group: plan.group.clone(),
             trial_in_group: plan.trial_in_group,
@@ -123,7 +229,9 @@ fn run_guarded(harness: &Harness, index: usize, perception: Perception) -> Trial
             chosen_grasp: None,
             phases: Vec::new(),
             timings_ms: Default::default(),
-        }
+        };
+        observer.finished(&record);
+        record
     })
 }
 

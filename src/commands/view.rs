@@ -1,0 +1,78 @@
+//! `graspbench view TRACE.mcap`: opens a trial's trace in the Rerun viewer when a `rerun`
+//! executable is on PATH (the viewer reads MCAP with Foxglove's Protobuf schemas directly),
+//! and otherwise converts it into a native recording next to it (`TRACE.rrd`) and says how
+//! to open that.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+use crate::cli::ViewArgs;
+use crate::error::InputError;
+
+/// Runs the command.
+pub fn run(args: &ViewArgs) -> anyhow::Result<()> {
+    if !args.trace.is_file() {
+        return Err(InputError::new(&args.trace, "", "no such trace: expected DIR/traces/trial_NNNN.mcap").into());
+    }
+    if !args.convert
+        && let Some(viewer) = find_on_path("rerun")
+    {
+        // The viewer runs on its own; this command does not wait for it to close.
+        std::process::Command::new(&viewer)
+            .arg(&args.trace)
+            .spawn()
+            .with_context(|| format!("starting {}", viewer.display()))?;
+        println!("opened {} in {}", args.trace.display(), viewer.display());
+        return Ok(());
+    }
+    convert(args)
+}
+
+#[cfg(feature = "rerun")]
+fn convert(args: &ViewArgs) -> anyhow::Result<()> {
+    let out = args.out.clone().unwrap_or_else(|| args.trace.with_extension("rrd"));
+    let done = crate::trace::mcap_to_rerun::convert_trace(&args.trace, &out)?;
+    let logged: usize = done.logged.values().sum();
+    println!("wrote {} ({logged} messages)", out.display());
+    if !done.skipped.is_empty() {
+        let skipped: Vec<String> = done.skipped.iter().map(|(s, n)| format!("{n} {s}")).collect();
+        println!("left out: {}", skipped.join(", "));
+    }
+    println!("open it with `rerun {}`", out.display());
+    println!("(or drag {} into https://app.rerun.io or Foxglove)", args.trace.display());
+    Ok(())
+}
+
+#[cfg(not(feature = "rerun"))]
+fn convert(args: &ViewArgs) -> anyhow::Result<()> {
+    let _ = &args.out;
+    println!(
+        "no `rerun` viewer on PATH, and this graspbench was built without the `rerun` feature, so it \
+         cannot convert the trace.\n\
+         - install the viewer (`pip install rerun-sdk`, or `cargo install rerun-cli --version 0.36.3`) and \
+         run `rerun {0}`;\n\
+         - or drag {0} into https://app.rerun.io or Foxglove (https://app.foxglove.dev);\n\
+         - or rebuild graspbench with default features and run `graspbench view {0}` for a .rrd.",
+        args.trace.display()
+    );
+    Ok(())
+}
+
+/// The first executable file called `name` in the folders of PATH.
+fn find_on_path(name: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path).map(|dir| dir.join(name)).find(|p| is_executable(p))
+}
+
+fn is_executable(path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        path.metadata().is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+    }
+    #[cfg(not(unix))]
+    {
+        path.is_file()
+    }
+}

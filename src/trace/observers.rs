@@ -1,0 +1,37 @@
+//! Several observers watching one trial: every hook goes to each, in order.
+
+use crate::execution::ArmDriver;
+use crate::perception::grasp::Grasp;
+use crate::report::TrialRecord;
+use crate::scenario::TrialPlan;
+use crate::scene::Scene;
+use crate::sensor::{Camera, Frame};
+use crate::trial::TrialObserver;
+
+/// Observers that all watch the same trial (an MCAP trace and a Rerun recording, say).
+#[derive(Default)]
+pub struct Observers<'a> {
+    /// The observers, called in this order.
+    pub all: Vec<&'a mut dyn TrialObserver>,
+}
+
+impl TrialObserver for Observers<'_> {
+    fn started(&mut self, plan: &TrialPlan) {
+        self.all.iter_mut().for_each(|o| o.started(plan));
+    }
+    fn settled(&mut self, scene: &Scene, driver: &ArmDriver) {
+        self.all.iter_mut().for_each(|o| o.settled(scene, driver));
+    }
+    fn observed(&mut self, frame: &Frame, camera: &Camera) {
+        self.all.iter_mut().for_each(|o| o.observed(frame, camera));
+    }
+    fn grasps(&mut self, candidates: &[Grasp], chosen: Option<usize>) {
+        self.all.iter_mut().for_each(|o| o.grasps(candidates, chosen));
+    }
+    fn step(&mut self, scene: &Scene, driver: &ArmDriver, phase: &str) {
+        self.all.iter_mut().for_each(|o| o.step(scene, driver, phase));
+    }
+    fn finished(&mut self, record: &TrialRecord) {
+        self.all.iter_mut().for_each(|o| o.finished(record));
+    }
+}
