@@ -9,3 +9,4 @@ mod execution;
 mod robot;
 mod scenario;
 mod sensor;
+mod trace;

@@ -210,7 +210,7 @@ impl Converter {
                 } else {
                     tri.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
                 };
-                let mesh = Mesh3D::new(positions).with_triangle_indices(indices).with_albedo_factor(colour(&tri.color));
+                let mesh = Mesh3D::new(positions).with_triangle_indices(indices).with_albedo_factor(colour(&tri.color).0);
                 self.rec.log_static(path.as_str(), &mesh)?;
             }
             let mut strips: Vec<Vec<[f32; 3]>> = Vec::new();

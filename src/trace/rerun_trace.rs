@@ -60,7 +60,7 @@ pub fn mesh(m: &TriMesh, rgb: [u8; 3]) -> Mesh3D {
     Mesh3D::new(m.positions.iter().map(|p| p.to_array()))
         .with_triangle_indices(m.triangles.iter().copied())
         .with_vertex_normals(m.vertex_normals().into_iter().map(|n| n.to_array()))
-        .with_albedo_factor(Color::from_rgb(rgb[0], rgb[1], rgb[2]))
+        .with_albedo_factor(Color::from_rgb(rgb[0], rgb[1], rgb[2]).0)
 }
 
 /// Gripper outlines of grasps, coloured by score (or all cyan when `chosen`).

@@ -1,0 +1,258 @@
+//! Traces: the MCAP files of `graspbench run` (Foxglove Protobuf schemas, simulation time,
+//! the observed frame), `--no-trace`, and with the `rerun` feature the Rerun recordings.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use foxglove::messages::{CompressedImage, FrameTransforms, Log, PointCloud, RawImage};
+use graspbench::harness::Harness;
+use graspbench::report::TrialRecord;
+use graspbench::scenario::TrialPlan;
+use graspbench::sensor::writers::depth_to_millimetres;
+use graspbench::sensor::{Camera, Frame};
+use graspbench::trace::{McapTrace, Observers, TraceOptions, topics};
+use graspbench::trial::{GraspSource, Grounding, Perception, TrialObserver, run_trial};
+use prost::Message as _;
+
+use crate::cli::graspbench;
+
+/// Every message of an MCAP file in file order: (topic, schema name, log time, data).
+fn messages(bytes: &[u8]) -> Vec<(String, String, u64, Vec<u8>)> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(|m| {
+            let m = m.unwrap();
+            let schema = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
+            (m.channel.topic.clone(), schema, m.log_time, m.data.into_owned())
+        })
+        .collect()
+}
+
+/// Checks what every trace must be: a complete file (summary and footer), every schema a
+/// Foxglove Protobuf schema, every channel with messages, log times that never go back.
+fn check_trace(path: &Path) -> Vec<(String, String, u64, Vec<u8>)> {
+    let bytes = std::fs::read(path).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a finished trace has a summary");
+    assert!(!summary.schemas.is_empty());
+    for s in summary.schemas.values() {
+        assert!(s.name.starts_with("foxglove."), "{}: schema {}", path.display(), s.name);
+        assert_eq!(s.encoding, "protobuf", "{}: schema {}", path.display(), s.name);
+        assert!(!s.data.is_empty(), "{}: schema {} has no descriptor", path.display(), s.name);
+    }
+    let stats = summary.stats.as_ref().expect("statistics");
+    for (id, c) in &summary.channels {
+        assert_eq!(c.message_encoding, "protobuf", "{}: {}", path.display(), c.topic);
+        assert!(c.schema.is_some(), "{}: {} has no schema", path.display(), c.topic);
+        let n = stats.channel_message_counts.get(id).copied().unwrap_or(0);
+        assert!(n > 0, "{}: channel {} has no messages", path.display(), c.topic);
+    }
+    let all = messages(&bytes);
+    assert_eq!(all.len() as u64, stats.message_count);
+    for pair in all.windows(2) {
+        assert!(pair[1].2 >= pair[0].2, "{}: log time goes back on {}", path.display(), pair[1].0);
+    }
+    all
+}
+
+fn run_smoke(out: &Path, extra: &[&str]) {
+    let out = out.to_str().unwrap();
+    let mut args = vec!["run", "scenarios/smoke.toml", "--grounding", "oracle", "--grasps", "oracle", "--out", out];
+    args.extend_from_slice(extra);
+    let o = graspbench(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_smoke_run_writes_one_complete_foxglove_trace_per_trial() {
+    let tmp = tempfile::tempdir().unwrap();
+    run_smoke(tmp.path(), &["--trials", "2"]);
+    let dir = tmp.path().join("traces");
+    let names: BTreeSet<String> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names, BTreeSet::from(["trial_0000.mcap".to_string(), "trial_0002.mcap".to_string()]));
+    let all = check_trace(&dir.join("trial_0000.mcap"));
+    let topics_seen: BTreeMap<&str, &str> = all.iter().map(|(t, s, _, _)| (t.as_str(), s.as_str())).collect();
+    let expected = [
+        (topics::LOG, "foxglove.Log"),
+        (topics::TF, "foxglove.FrameTransforms"),
+        (topics::MESHES, "foxglove.SceneUpdate"),
+        (topics::CALIBRATION, "foxglove.CameraCalibration"),
+        (topics::RGB, "foxglove.CompressedImage"),
+        (topics::DEPTH, "foxglove.RawImage"),
+        (topics::CLOUD, "foxglove.PointCloud"),
+        (topics::CANDIDATES, "foxglove.PosesInFrame"),
+        (topics::CHOSEN, "foxglove.PosesInFrame"),
+        (topics::GRASP_MARKERS, "foxglove.SceneUpdate"),
+    ];
+    assert_eq!(topics_seen, BTreeMap::from(expected));
+
+    // Simulation time: the trial's phases span seconds; transforms come at 30 Hz or more.
+    let tf: Vec<u64> = all.iter().filter(|m| m.0 == topics::TF).map(|m| m.2).collect();
+    let span_s = (tf.last().unwrap() - tf[0]) as f64 * 1e-9;
+    assert!(span_s > 2.0 && span_s < 60.0, "transforms span {span_s} s");
+    assert!(tf.len() as f64 >= 30.0 * span_s * 0.95, "{} transform messages over {span_s} s", tf.len());
+    let first = FrameTransforms::decode(&all.iter().find(|m| m.0 == topics::TF).unwrap().3[..]).unwrap();
+    let frames: BTreeSet<&str> = first.transforms.iter().map(|t| t.child_frame_id.as_str()).collect();
+    for f in ["table", "camera", "objects/apple", "links/base_link"] {
+        assert!(frames.contains(f), "no frame {f} in {frames:?}");
+    }
+    assert!(frames.iter().filter(|f| f.starts_with("links/")).count() >= 8, "{frames:?}");
+    // The log tells the instruction first and the outcome last.
+    let logs: Vec<String> =
+        all.iter().filter(|m| m.0 == topics::LOG).map(|m| Log::decode(&m.3[..]).unwrap().message).collect();
+    assert!(logs[0].contains("grasp the"), "{logs:?}");
+    assert!(logs.iter().any(|l| l == "phase lift"), "{logs:?}");
+    assert!(logs.last().unwrap().starts_with("success") || logs.last().unwrap().starts_with("failure"), "{logs:?}");
+    let cloud = PointCloud::decode(&all.iter().find(|m| m.0 == topics::CLOUD).unwrap().3[..]).unwrap();
+    let points = cloud.data.len() / cloud.point_stride as usize;
+    assert!(points > 1_000 && points < 100_000, "{points} points");
+}
+
+#[test]
+fn no_trace_writes_no_traces() {
+    let tmp = tempfile::tempdir().unwrap();
+    run_smoke(tmp.path(), &["--trials", "1", "--no-trace"]);
+    assert!(tmp.path().join("trials.jsonl").is_file());
+    assert!(!tmp.path().join("traces").exists());
+}
+
+/// Keeps the frame the trial observed.
+#[derive(Default)]
+struct KeepFrame(Option<Frame>, Option<Camera>);
+
+impl TrialObserver for KeepFrame {
+    fn observed(&mut self, frame: &Frame, camera: &Camera) {
+        self.0 = Some(frame.clone());
+        self.1 = Some(*camera);
+    }
+}
+
+#[test]
+fn the_traced_images_are_the_observed_frame() {
+    let tmp = tempfile::tempdir().unwrap();
+    let h = Harness::load(Path::new("scenarios/smoke.toml"), None).unwrap();
+    let perception = Perception { grounding: Grounding::Oracle, grasps: GraspSource::Oracle };
+    let path = McapTrace::path_in(tmp.path(), 0);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let mut trace = McapTrace::create(&path, TraceOptions::default()).unwrap();
+    let mut keep = KeepFrame::default();
+    let record = run_trial(&h, &h.plans[0], perception, &mut Observers { all: vec![&mut trace, &mut keep] });
+    assert_eq!(trace.finish().unwrap(), path);
+    let frame = keep.0.unwrap();
+    let all = check_trace(&path);
+    let png = CompressedImage::decode(&all.iter().find(|m| m.0 == topics::RGB).unwrap().3[..]).unwrap();
+    assert_eq!(png.format, "png");
+    assert_eq!(png.frame_id, "camera");
+    let decoded = image::load_from_memory_with_format(&png.data, image::ImageFormat::Png).unwrap().to_rgb8();
+    assert_eq!((decoded.width(), decoded.height()), (frame.width, frame.height));
+    assert!(decoded.as_raw() == &frame.rgb, "the traced RGB image differs from the observed frame");
+    let depth = RawImage::decode(&all.iter().find(|m| m.0 == topics::DEPTH).unwrap().3[..]).unwrap();
+    assert_eq!((depth.encoding.as_str(), depth.step), ("16UC1", 2 * frame.width));
+    let mm: Vec<u16> = depth.data.chunks_exact(2).map(|c| u16::from_le_bytes([c[0], c[1]])).collect();
+    assert_eq!(mm, depth_to_millimetres(&frame.depth_m));
+    // The trace's times are the record's: the last phase ends where the last transform is.
+    let last_tf = all.iter().rev().find(|m| m.0 == topics::TF).unwrap().2 as f64 * 1e-9;
+    let end_s = record.phases.last().unwrap().end_s;
+    assert!((end_s - last_tf).abs() < 8.5 / 240.0, "last transform at {last_tf} s, trial ends at {end_s} s");
+}
+
+/// An observer that raises, as a bug in a trial would.
+struct PanicAt(&'static str);
+
+impl TrialObserver for PanicAt {
+    fn step(&mut self, _: &graspbench::scene::Scene, _: &graspbench::execution::ArmDriver, phase: &str) {
+        assert_ne!(phase, self.0, "a trial that raises in {phase}");
+    }
+}
+
+#[test]
+fn a_trial_that_raises_still_gets_a_complete_trace() {
+    let tmp = tempfile::tempdir().unwrap();
+    let h = Harness::load(Path::new("scenarios/smoke.toml"), None).unwrap();
+    let perception = Perception { grounding: Grounding::Oracle, grasps: GraspSource::Oracle };
+    let plan: &TrialPlan = &h.plans[1];
+    let path = McapTrace::path_in(tmp.path(), 1);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    let mut trace = McapTrace::create(&path, TraceOptions::default()).unwrap();
+    let mut panic = PanicAt("close");
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        run_trial(&h, plan, perception, &mut Observers { all: vec![&mut trace, &mut panic] })
+    }));
+    assert!(result.is_err());
+    // What `graspbench run` does with a trial that raised: an `error` record ends the trace.
+    let record = TrialRecord {
+        index: plan.index,
+        group: plan.group.clone(),
+        trial_in_group: plan.trial_in_group,
+        target: plan.target.clone(),
+        distractors: plan.distractors.clone(),
+        instruction: plan.instruction.clone(),
+        seed: plan.seed,
+        grounding: "oracle".into(),
+        grasps: "oracle".into(),
+        success: false,
+        failure: Some(graspbench::judge::FailureKind::Error),
+        evidence: graspbench::judge::Evidence { detail: Some("panic: raised".into()), ..Default::default() },
+        candidates: 0,
+        chosen_grasp: None,
+        phases: Vec::new(),
+        timings_ms: Default::default(),
+    };
+    trace.finished(&record);
+    trace.finish().unwrap();
+    let all = check_trace(&path);
+    let last = Log::decode(&all.iter().rev().find(|m| m.0 == topics::LOG).unwrap().3[..]).unwrap();
+    assert!(last.message.starts_with("failure error") && last.message.contains("panic: raised"), "{}", last.message);
+    assert!(!tmp.path().join("traces/trial_0001.mcap.part").exists());
+}
+
+#[cfg(feature = "rerun")]
+#[test]
+fn rerun_recordings_from_a_run_and_from_a_trace_are_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rrd = tmp.path().join("run.rrd");
+    run_smoke(tmp.path(), &["--trials", "1", "--rerun", rrd.to_str().unwrap()]);
+    let size = std::fs::metadata(&rrd).unwrap().len();
+    assert!(size > 100_000, "the recording has {size} bytes");
+    let trace = tmp.path().join("traces/trial_0000.mcap");
+    let converted = tmp.path().join("converted.rrd");
+    let o = graspbench(&["view", trace.to_str().unwrap(), "--convert", "--out", converted.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("rerun ") && !stdout.contains("left out"), "{stdout}");
+    assert!(std::fs::metadata(&converted).unwrap().len() > 100_000);
+}
+
+#[cfg(not(feature = "rerun"))]
+#[test]
+fn without_the_rerun_feature_rerun_is_refused_and_view_says_what_to_do() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rrd = tmp.path().join("x.rrd");
+    let out = tmp.path().join("run");
+    let o = graspbench(&[
+        "run",
+        "scenarios/smoke.toml",
+        "--grounding",
+        "oracle",
+        "--grasps",
+        "oracle",
+        "--trials",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--rerun",
+        rrd.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("feature"));
+    run_smoke(&out, &["--trials", "1"]);
+    // No viewer on PATH: the command says how to open the trace.
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(["view", out.join("traces/trial_0000.mcap").to_str().unwrap()])
+        .env("PATH", "")
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("app.rerun.io") && stdout.contains("feature"), "{stdout}");
+}
