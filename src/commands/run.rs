@@ -47,6 +47,8 @@ fn open_rerun(path: Option<&Path>) -> anyhow::Result<Option<rerun::RecordingStre
     let rec = rerun::RecordingStreamBuilder::new("graspbench")
         .save(path)
         .with_context(|| format!("creating the Rerun recording {}", path.display()))?;
+    // Simulation time only: wall-clock times of trials run in parallel mean nothing.
+    rec.set_log_time_enabled(false);
     Ok(Some(rec))
 }
 

@@ -22,6 +22,8 @@ use rerun::{
 
 use super::frames::WORLD_FRAME;
 use super::rerun_trace::TIMELINE;
+use crate::geometry::TriMesh;
+use crate::math::Vec3;
 
 /// What a conversion did.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -39,6 +41,7 @@ pub fn convert_trace(mcap_path: &Path, rrd_path: &Path) -> anyhow::Result<Conver
     let rec = rerun::RecordingStreamBuilder::new("graspbench")
         .save(rrd_path)
         .with_context(|| format!("creating {}", rrd_path.display()))?;
+    rec.set_log_time_enabled(false);
     let mut converter = Converter { rec, root, parents: HashMap::new(), out: Conversion::default() };
     converter.rec.log_static(format!("{}/world", converter.root), &ViewCoordinates::RIGHT_HAND_Z_UP())?;
     let stream =
@@ -210,7 +213,13 @@ impl Converter {
                 } else {
                     tri.indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
                 };
-                let mesh = Mesh3D::new(positions).with_triangle_indices(indices).with_albedo_factor(colour(&tri.color).0);
+                // Smooth normals, for shading (Foxglove's triangle lists carry none).
+                let normals = TriMesh::new(positions.iter().map(|&p| Vec3::from_array(p)).collect(), indices.clone())
+                    .vertex_normals();
+                let mesh = Mesh3D::new(positions)
+                    .with_triangle_indices(indices)
+                    .with_vertex_normals(normals.into_iter().map(|n| n.to_array()))
+                    .with_albedo_factor(colour(&tri.color).0);
                 self.rec.log_static(path.as_str(), &mesh)?;
             }
             let mut strips: Vec<Vec<[f32; 3]>> = Vec::new();
