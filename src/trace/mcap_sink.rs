@@ -83,6 +83,7 @@ impl McapSink {
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .compression_threads(0)
+            .compression_level(1)
             .library(concat!("graspbench ", env!("CARGO_PKG_VERSION")));
         let writer = options
             .create(BufWriter::with_capacity(1 << 16, file))

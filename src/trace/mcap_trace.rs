@@ -8,7 +8,7 @@
 //! | `/camera/calibration` | `foxglove.CameraCalibration` | the pinhole intrinsics, frame `camera` |
 //! | `/camera/rgb` | `foxglove.CompressedImage` | the observed colour image, PNG |
 //! | `/camera/depth` | `foxglove.RawImage` | the observed depth, `16UC1` millimetres (0 = none) |
-//! | `/camera/cloud` | `foxglove.PointCloud` | the depth back-projected into `world`, coloured, voxel-downsampled |
+//! | `/camera/cloud` | `foxglove.PointCloud` | the depth back-projected into `world`, coloured, every 4th pixel of every 4th row |
 //! | `/grasps/candidates` | `foxglove.PosesInFrame` | the candidate grasps on the target (GraspNet frame: x along the approach) |
 //! | `/grasps/chosen` | `foxglove.PosesInFrame` | the executed grasp |
 //! | `/grasps/markers` | `foxglove.SceneUpdate` | gripper outlines: candidates coloured by score, the executed one in cyan |
@@ -24,13 +24,14 @@ use foxglove::messages::{Log, SceneUpdate, log::Level};
 use super::foxglove_messages as fm;
 use super::frames::{CAMERA_FRAME, SceneFrames, TABLE_FRAME, WORLD_FRAME, link_frame};
 use super::mcap_sink::{McapSink, TraceError, nanos, timestamp};
+use super::trace_cloud::trace_cloud;
 use crate::execution::ArmDriver;
 use crate::math::Pose3;
 use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
-use crate::sensor::{Camera, Frame, PointCloud, RayGrid, voxel_downsample};
+use crate::sensor::{Camera, Frame};
 use crate::trace::colours::linear_to_srgb8;
 use crate::trial::TrialObserver;
 
@@ -64,13 +65,14 @@ pub struct TraceOptions {
     /// Transforms are written every this many physics steps (default: 8, i.e. 30 Hz of
     /// simulation time at 240 Hz).
     pub transform_every_steps: u64,
-    /// Voxel size of the point cloud's downsampling, metres (default: 0.005).
-    pub cloud_voxel_m: f32,
+    /// The point cloud keeps every this many pixels of every this many rows (default: 4,
+    /// points about 4 mm apart at the observation distance).
+    pub cloud_pixel_stride: usize,
 }
 
 impl Default for TraceOptions {
     fn default() -> Self {
-        Self { transform_every_steps: 8, cloud_voxel_m: 0.005 }
+        Self { transform_every_steps: 8, cloud_pixel_stride: 4 }
     }
 }
 
@@ -227,18 +229,15 @@ impl TrialObserver for McapTrace {
             })?;
             sink.write(topics::RGB, t, &png)?;
             sink.write(topics::DEPTH, t, &fm::depth_mm(frame, CAMERA_FRAME, t))?;
-            let rays = RayGrid::new(&camera.intrinsics);
-            let mut cloud = PointCloud::from_depth(&rays, &frame.depth_m, &camera.world_from_camera);
-            cloud.attach_colors(&frame.rgb);
-            let cloud = voxel_downsample(&cloud, state.options.cloud_voxel_m);
+            let cloud = trace_cloud(frame, camera, state.options.cloud_pixel_stride);
             sink.write(topics::CLOUD, t, &fm::point_cloud(&cloud, WORLD_FRAME, t))?;
             let message = format!(
-                "observed a {}x{} frame, {:.0} % with depth; cloud of {} points ({:.0} mm voxels)",
+                "observed a {}x{} frame, {:.0} % with depth; cloud of {} points (every {} pixels)",
                 frame.width,
                 frame.height,
                 100.0 * frame.valid_depth_fraction(),
                 cloud.len(),
-                1e3 * state.options.cloud_voxel_m
+                state.options.cloud_pixel_stride
             );
             log(sink, t, Level::Info, message)
         });

@@ -13,6 +13,7 @@ pub mod mcap_trace;
 pub mod observers;
 #[cfg(feature = "rerun")]
 pub mod rerun_trace;
+pub mod trace_cloud;
 
 pub use mcap_sink::TraceError;
 pub use mcap_trace::{McapTrace, TraceOptions, topics};

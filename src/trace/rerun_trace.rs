@@ -29,6 +29,7 @@ use super::frames::{CAMERA_FRAME, SceneFrames, TABLE_FRAME, link_frame};
 use super::gripper_outline::gripper_outline;
 use super::mcap_sink::nanos;
 use super::mcap_trace::{TraceOptions, outcome_message};
+use super::trace_cloud::trace_cloud;
 use crate::execution::ArmDriver;
 use crate::execution::contacts::link_object_force_n;
 use crate::geometry::TriMesh;
@@ -38,7 +39,7 @@ use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
 use crate::sensor::writers::depth_to_millimetres;
-use crate::sensor::{Camera, Frame, PointCloud, RayGrid, voxel_downsample};
+use crate::sensor::{Camera, Frame};
 use crate::trial::TrialObserver;
 
 /// The timeline of every temporal log.
@@ -202,13 +203,10 @@ impl TrialObserver for RerunTrace {
         let mm: Vec<u8> = depth_to_millimetres(&frame.depth_m).iter().flat_map(|v| v.to_le_bytes()).collect();
         let depth = DepthImage::from_gray16(mm, [frame.width, frame.height]).with_meter(1000.0);
         self.log_now(&format!("{camera_path}/depth"), &depth);
-        let rays = RayGrid::new(&camera.intrinsics);
-        let mut cloud = PointCloud::from_depth(&rays, &frame.depth_m, &camera.world_from_camera);
-        cloud.attach_colors(&frame.rgb);
-        let cloud = voxel_downsample(&cloud, self.options.cloud_voxel_m);
+        let cloud = trace_cloud(frame, camera, self.options.cloud_pixel_stride);
         let points = Points3D::new(cloud.points.iter().map(|p| p.to_array()))
             .with_colors(cloud.colors.iter().map(|c| Color::from_rgb(c[0], c[1], c[2])))
-            .with_radii([0.5 * self.options.cloud_voxel_m]);
+            .with_radii([0.002]);
         self.log_now(&self.path("world/cloud"), &points);
     }
 
