@@ -215,6 +215,70 @@ fn run_smoke(out: &Path, extra: &[&str]) {
 }
 
 #[test]
+fn a_run_killed_midway_resumes_without_repeating_or_losing_a_trial() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (killed, whole) = (tmp.path().join("killed"), tmp.path().join("whole"));
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "run",
+            "scenarios/paper-table4.toml",
+            "--grounding",
+            "oracle",
+            "--grasps",
+            "oracle",
+            "--trials",
+            "12",
+            "--jobs",
+            "1",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args(&killed))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it once some but not all trials are on disk.
+    let trials = killed.join("trials.jsonl");
+    let start = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&trials).map(|t| t.lines().count()).unwrap_or(0);
+        if n >= 2 || start.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = records(&killed).len();
+    assert!(done >= 2 && done < 12, "killed after {done} of 12 trials");
+    let o = Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args(&killed))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args(&whole))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let resumed = records(&killed);
+    let indices: Vec<usize> = resumed.iter().map(|r| r.index).collect();
+    let mut unique = indices.clone();
+    unique.dedup();
+    assert_eq!(indices, unique, "no trial twice");
+    assert_eq!(resumed, records(&whole));
+}
+
+#[test]
 fn three_shards_merge_into_the_single_run() {
     let tmp = tempfile::tempdir().unwrap();
     let single = tmp.path().join("single");

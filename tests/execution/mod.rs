@@ -136,3 +136,16 @@ fn approaching_through_a_neighbour_is_a_collision() {
     assert_eq!(e.verdict.failure, Some(FailureKind::Collision), "{:?}", e.verdict);
     assert_eq!(e.verdict.evidence.first_struck.as_deref(), Some("block"));
 }
+
+#[test]
+fn a_grasp_out_of_reach_is_unreachable_with_the_reason() {
+    let robot = robot();
+    let gripper = Gripper::default();
+    let (scene, q_obs) = scene_with(&robot, vec![(can(), [0.0, 0.0])], &gripper);
+    let driver = ArmDriver::new(&robot, &scene, base(), q_obs);
+    // 1.8 m ahead of the base: beyond the KR5's 1.41 m reach.
+    let grasp = top_down(Vec3::new(0.9, 0.0, 0.06), 0.066, Vec3::Y);
+    let err = plan_grasp(&driver, &grasp, &Motion::default(), 0.5).unwrap_err();
+    assert_eq!(err.motion, "pregrasp");
+    assert!(err.reason.contains("reach"), "{}", err.reason);
+}
