@@ -257,7 +257,7 @@ fn a_run_killed_midway_resumes_without_repeating_or_losing_a_trial() {
     child.kill().unwrap();
     child.wait().unwrap();
     let done = records(&killed).len();
-    assert!(done >= 2 && done < 12, "killed after {done} of 12 trials");
+    assert!((2..12).contains(&done), "killed after {done} of 12 trials");
     let o = Command::new(env!("CARGO_BIN_EXE_graspbench"))
         .args(args(&killed))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
