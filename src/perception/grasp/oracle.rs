@@ -67,9 +67,24 @@ pub fn oracle_grasps(
     let positions = &surface.mesh().positions;
     let normals = surface.mesh().vertex_normals();
     let mut grasps = Vec::new();
+    // Only vertices this close to a pinch can lie between its pads (at any approach and
+    // back-off): half the widest opening, the pad's diagonal and the back-off.
+    let reach = 0.5 * antipodal.max_width_m
+        + (gripper.pad_length_m.powi(2) + 0.25 * gripper.pad_width_m.powi(2)).sqrt()
+        + gripper.pad_length_m;
+    let mut near_positions = Vec::new();
+    let mut near_normals = Vec::new();
     for pair in antipodal_pairs(&surface, &antipodal, rng) {
         let closing = pair.axis();
         let pinch = 0.5 * (pair.p1 + pair.p2);
+        near_positions.clear();
+        near_normals.clear();
+        for (p, n) in positions.iter().zip(&normals) {
+            if (*p - pinch).length_squared() <= reach * reach {
+                near_positions.push(*p);
+                near_normals.push(*n);
+            }
+        }
         let (u, v) = closing.any_orthonormal_pair();
         for k in 0..params.approach_angles {
             let theta = std::f32::consts::TAU * k as f32 / params.approach_angles as f32;
@@ -85,7 +100,7 @@ pub fn oracle_grasps(
             while back <= max_back + 1e-6 {
                 let tcp_at = pinch - approach * back;
                 back += 0.005;
-                let Some(contact) = pad_contact(positions, &normals, tcp_at, approach, closing, gripper) else {
+                let Some(contact) = pad_contact(&near_positions, &near_normals, tcp_at, approach, closing, gripper) else {
                     continue;
                 };
                 if contact.cone_angle_rad > half_cone || contact.width_m > antipodal.max_width_m {
