@@ -97,7 +97,19 @@ pub fn run_trial(
 ) -> TrialRecord {
     let start = Instant::now();
     let mut timings = BTreeMap::new();
-    let mut record = TrialRecord {
+    let mut record = unfinished_record(plan, perception);
+    let verdict = trial_body(harness, plan, perception, observer, &mut record, &mut timings);
+    record.success = verdict.success;
+    record.failure = verdict.failure;
+    record.evidence = verdict.evidence;
+    timings.insert("total".into(), ms(start));
+    record.timings_ms = timings;
+    record
+}
+
+/// The record of a trial that has not run yet: the plan and the perception, no outcome.
+pub fn unfinished_record(plan: &TrialPlan, perception: Perception) -> TrialRecord {
+    TrialRecord {
         index: plan.index,
         group: plan.group.clone(),
         trial_in_group: plan.trial_in_group,
@@ -114,14 +126,7 @@ pub fn run_trial(
         chosen_grasp: None,
         phases: Vec::new(),
         timings_ms: BTreeMap::new(),
-    };
-    let verdict = trial_body(harness, plan, perception, observer, &mut record, &mut timings);
-    record.success = verdict.success;
-    record.failure = verdict.failure;
-    record.evidence = verdict.evidence;
-    timings.insert("total".into(), ms(start));
-    record.timings_ms = timings;
-    record
+    }
 }
 
 fn ms(since: Instant) -> f64 {

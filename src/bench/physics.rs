@@ -9,7 +9,7 @@ use std::time::Instant;
 use super::row::{BenchRow, time_with_setup};
 use crate::execution::observe::HOME_RAD;
 use crate::execution::{ArmDriver, ExecutionSettings, execute, plan_grasp};
-use crate::geometry::{Material, TriMesh};
+use crate::geometry::TriMesh;
 use crate::harness::Harness;
 use crate::math::{DPose3, DQuat, DVec3, Pose3, Quat, Vec3};
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
@@ -23,17 +23,7 @@ use crate::scene::{LinkSurfaces, ObjectAsset, Scene, build_scene, robot_link_spe
 pub const STEPS: usize = 480;
 
 fn peer_object(name: &str, mesh: TriMesh, mass_kg: f32) -> Arc<ObjectAsset> {
-    let z0 = mesh.aabb().min.z;
-    let mesh = mesh.transformed(&Pose3::from_translation(Vec3::new(0.0, 0.0, -z0)));
-    Arc::new(ObjectAsset {
-        name: name.into(),
-        collision_parts: vec![mesh.clone()],
-        visual: Arc::new(mesh),
-        material: Material::plain([0.5, 0.5, 0.5]),
-        mass_kg,
-        friction: 0.8,
-        restitution: 0.0,
-    })
+    ObjectAsset::from_convex_mesh(name, mesh, mass_kg, 0.8)
 }
 
 /// The peer scene: a 1.0 x 0.8 m table, an apple and an orange (spheres), a can (cylinder)

@@ -21,7 +21,7 @@ use crate::report::output::{RunIdentity, write_reports};
 use crate::report::summary::table_markdown;
 use crate::report::{RunInfo, TrialRecord};
 use crate::scenario::select_trials;
-use crate::trial::{GraspSource, Grounding, NoObserver, Perception, run_trial};
+use crate::trial::{GraspSource, Grounding, NoObserver, Perception, run_trial, unfinished_record};
 
 /// Runs the command.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
@@ -107,22 +107,9 @@ fn run_guarded(harness: &Harness, index: usize, perception: Perception) -> Trial
             .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
             .unwrap_or_else(|| "unknown panic".into());
         TrialRecord {
-            index: plan.index,
-            group: plan.group.clone(),
-            trial_in_group: plan.trial_in_group,
-            target: plan.target.clone(),
-            distractors: plan.distractors.clone(),
-            instruction: plan.instruction.clone(),
-            seed: plan.seed,
-            grounding: perception.grounding.name().into(),
-            grasps: perception.grasps.name().into(),
-            success: false,
             failure: Some(FailureKind::Error),
             evidence: Evidence { detail: Some(format!("panic: {message}")), ..Default::default() },
-            candidates: 0,
-            chosen_grasp: None,
-            phases: Vec::new(),
-            timings_ms: Default::default(),
+            ..unfinished_record(plan, perception)
         }
     })
 }

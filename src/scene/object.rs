@@ -25,6 +25,25 @@ pub struct ObjectAsset {
     pub restitution: f32,
 }
 
+impl ObjectAsset {
+    /// An object of one convex mesh, moved so that its lowest point is at z = 0 (the
+    /// catalogue's convention), plain grey: for scenes built from primitives (peer scenes,
+    /// tests).
+    pub fn from_convex_mesh(name: &str, mesh: TriMesh, mass_kg: f32, friction: f32) -> Arc<ObjectAsset> {
+        let z0 = mesh.aabb().min.z;
+        let mesh = mesh.transformed(&crate::math::Pose3::from_translation(crate::math::Vec3::new(0.0, 0.0, -z0)));
+        Arc::new(ObjectAsset {
+            name: name.into(),
+            collision_parts: vec![mesh.clone()],
+            visual: Arc::new(mesh),
+            material: Material::plain([0.5, 0.5, 0.5]),
+            mass_kg,
+            friction,
+            restitution: 0.0,
+        })
+    }
+}
+
 /// An object in the world.
 #[derive(Clone, Debug)]
 pub struct SceneObject {

@@ -153,24 +153,13 @@ mod tests {
     use std::sync::Arc;
 
     use super::*;
-    use crate::geometry::{Material, TriMesh};
+    use crate::geometry::TriMesh;
     use crate::scenario::ObjectPlacement;
     use crate::scenario::spec::{Physics, Table};
     use crate::scene::{ObjectAsset, build_scene};
 
     fn asset(name: &str, mesh: TriMesh, mass_kg: f32) -> Arc<ObjectAsset> {
-        // Shift so that the lowest point is at z = 0 (the catalogue convention).
-        let z0 = mesh.aabb().min.z;
-        let mesh = mesh.transformed(&crate::math::Pose3::from_translation(Vec3::new(0.0, 0.0, -z0)));
-        Arc::new(ObjectAsset {
-            name: name.into(),
-            collision_parts: vec![mesh.clone()],
-            visual: Arc::new(mesh),
-            material: Material::plain([0.5, 0.5, 0.5]),
-            mass_kg,
-            friction: 0.6,
-            restitution: 0.0,
-        })
+        ObjectAsset::from_convex_mesh(name, mesh, mass_kg, 0.6)
     }
 
     fn at(name: &str, x: f32, y: f32, yaw: f32) -> ObjectPlacement {

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use graspbench::execution::observe::{camera_look_at, observation_configuration};
 use graspbench::execution::{ArmDriver, Execution, ExecutionSettings, execute, plan_grasp};
-use graspbench::geometry::{Material, TriMesh};
+use graspbench::geometry::TriMesh;
 use graspbench::judge::FailureKind;
 use graspbench::math::{Pose3, Vec3};
 use graspbench::perception::grasp::Grasp;
@@ -24,17 +24,7 @@ fn base() -> Pose3 {
 }
 
 fn asset(name: &str, mesh: TriMesh, mass_kg: f32, friction: f32) -> Arc<ObjectAsset> {
-    let z0 = mesh.aabb().min.z;
-    let mesh = mesh.transformed(&Pose3::from_translation(Vec3::new(0.0, 0.0, -z0)));
-    Arc::new(ObjectAsset {
-        name: name.into(),
-        collision_parts: vec![mesh.clone()],
-        visual: Arc::new(mesh),
-        material: Material::plain([0.8, 0.1, 0.1]),
-        mass_kg,
-        friction,
-        restitution: 0.0,
-    })
+    ObjectAsset::from_convex_mesh(name, mesh, mass_kg, friction)
 }
 
 /// A full 12 oz can: 0.066 m across, 0.122 m high, 0.37 kg.

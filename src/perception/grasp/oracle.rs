@@ -100,7 +100,8 @@ pub fn oracle_grasps(
             while back <= max_back + 1e-6 {
                 let tcp_at = pinch - approach * back;
                 back += 0.005;
-                let Some(contact) = pad_contact(&near_positions, &near_normals, tcp_at, approach, closing, gripper) else {
+                let Some(contact) = pad_contact(&near_positions, &near_normals, tcp_at, approach, closing, gripper)
+                else {
                     continue;
                 };
                 if contact.cone_angle_rad > half_cone || contact.width_m > antipodal.max_width_m {
