@@ -82,6 +82,10 @@ pub struct BenchArgs {
     /// Print the rows as JSON instead of a Markdown table.
     #[arg(long)]
     pub json: bool,
+    /// With `render`: also write the peer scene's side-by-side figure (objects, with the KR5;
+    /// RGB, depth) into this folder as peer-scene.png.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench merge`.

@@ -75,3 +75,30 @@ pub fn render_suite(robot: &Robot, harness: &Harness, runs: usize) -> Vec<BenchR
     rows.push(sensor::bench::bench_cloud_pipeline(640, 480, warmup, runs.min(21)));
     rows
 }
+
+/// The peers' side-by-side figure for graspbench: the peer scene at 640x480, objects only and
+/// with the KR5, RGB then colour-mapped depth (one depth range for both), left to right, as
+/// one RGB image of 2560x480.
+pub fn peer_figure(robot: &Robot) -> (u32, u32, Vec<u8>) {
+    let camera = sensor::bench::peer_camera(640, 480);
+    let mut renderer = Renderer::new();
+    let objects = renderer.render(&sensor::bench::peer_scene(false), &camera);
+    let arm = renderer.render(&kr5_peer_view(robot), &camera);
+    let range = Some((0.2, 0.62));
+    let tiles = [
+        objects.rgb.clone(),
+        arm.rgb.clone(),
+        sensor::colormap::depth_to_turbo(&objects.depth_m, range),
+        sensor::colormap::depth_to_turbo(&arm.depth_m, range),
+    ];
+    let (w, h) = (640usize, 480usize);
+    let mut out = vec![0u8; 3 * 4 * w * h];
+    for (t, tile) in tiles.iter().enumerate() {
+        for row in 0..h {
+            let src = &tile[3 * row * w..3 * (row + 1) * w];
+            let dst = 3 * (row * 4 * w + t * w);
+            out[dst..dst + 3 * w].copy_from_slice(src);
+        }
+    }
+    (4 * w as u32, h as u32, out)
+}

@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use crate::bench::physics::{bench_paper_grasp, bench_peer};
-use crate::bench::render::render_suite;
+use crate::bench::render::{peer_figure, render_suite};
 use crate::bench::{BenchRow, markdown_table};
 use crate::cli::{BenchArgs, BenchTarget};
 use crate::harness::Harness;
@@ -37,6 +37,13 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         BenchTarget::Render => {
             let robot = Robot::load(Path::new("assets/robots/kr5_ag95.toml"))?;
             let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
+            if let Some(dir) = &args.out {
+                std::fs::create_dir_all(dir)?;
+                let (w, h, rgb) = peer_figure(&robot);
+                let path = dir.join("peer-scene.png");
+                image::save_buffer(&path, &rgb, w, h, image::ExtendedColorType::Rgb8)?;
+                eprintln!("wrote {}", path.display());
+            }
             render_suite(&robot, &harness, args.runs)
         }
     };
