@@ -43,6 +43,8 @@ pub enum Command {
     Dataset(DatasetArgs),
     /// Measure a perception stage on rendered scenes (the paper's Tables 2 and 3 for grasps).
     Eval(EvalArgs),
+    /// Open a trial's MCAP trace in the Rerun viewer, or convert it to a Rerun recording.
+    View(ViewArgs),
 }
 
 // ---- `dataset` and `eval` (grasps: issue 6) ----
@@ -126,6 +128,19 @@ pub struct GraspEvalArgs {
     pub json: bool,
 }
 
+/// Arguments of `graspbench view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// The trace (`DIR/traces/trial_NNNN.mcap`).
+    pub trace: PathBuf,
+    /// Convert to a Rerun recording even when a `rerun` viewer is on PATH.
+    #[arg(long)]
+    pub convert: bool,
+    /// Where the converted recording goes (default: the trace's path with `.rrd`).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub out: Option<PathBuf>,
+}
+
 /// Arguments of `graspbench render`.
 #[derive(Debug, Args)]
 pub struct RenderArgs {
@@ -169,6 +184,10 @@ pub struct BenchArgs {
     /// Print the rows as JSON instead of a Markdown table.
     #[arg(long)]
     pub json: bool,
+    /// With `render`: also write the peer scene's side-by-side figure (objects, with the KR5;
+    /// RGB, depth) into this folder as peer-scene.png.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench merge`.
@@ -253,6 +272,13 @@ pub struct RunArgs {
     /// With --dry-run: print each trial's plan as one JSON line, drop poses included.
     #[arg(long)]
     pub json: bool,
+    /// Write no MCAP traces (by default every trial gets `DIR/traces/trial_NNNN.mcap`).
+    #[arg(long)]
+    pub no_trace: bool,
+    /// Also write a native Rerun recording of the trials run, one entity tree per trial
+    /// (needs the `rerun` feature, on by default).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench settle`.
@@ -284,6 +310,7 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Eval(args) => match &args.kind {
             EvalKind::Grasp(a) => commands::eval::run_grasp(a),
         },
+        Command::View(args) => commands::view::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

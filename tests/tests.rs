@@ -10,3 +10,4 @@ mod grasp_eval;
 mod robot;
 mod scenario;
 mod sensor;
+mod trace;
