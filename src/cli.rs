@@ -41,6 +41,8 @@ pub enum Command {
     Render(RenderArgs),
     /// Write a rendered data set: scenes, views, clouds with object ids, labels.
     Dataset(DatasetArgs),
+    /// Train a model (grasps: the learned detector on rendered scenes).
+    Train(TrainArgs),
     /// Measure a perception stage on rendered scenes (the paper's Tables 2 and 3 for grasps).
     Eval(EvalArgs),
     /// Open a trial's MCAP trace in the Rerun viewer, or convert it to a Rerun recording.
@@ -123,9 +125,71 @@ pub struct GraspEvalArgs {
     /// The label cache.
     #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
     pub labels: PathBuf,
+    /// The learned detector's folder (`config.json`, `model.safetensors`), for `--grasps learned`.
+    #[arg(long, default_value = crate::perception::grasp::learned::detector::DEFAULT_MODEL_DIR)]
+    pub model: PathBuf,
     /// Print the report as JSON instead of Markdown tables.
     #[arg(long)]
     pub json: bool,
+}
+
+// ---- `train` (grasps: issue 8) ----
+
+/// Arguments of `graspbench train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// What to train.
+    #[command(subcommand)]
+    pub kind: TrainKind,
+}
+
+/// The models.
+#[derive(Debug, Subcommand)]
+pub enum TrainKind {
+    /// The learned grasp detector, on rendered `seen` scenes of a training seed.
+    Grasp(GraspTrainArgs),
+}
+
+/// Arguments of `graspbench train grasp`.
+#[derive(Debug, Args)]
+pub struct GraspTrainArgs {
+    /// Where the model goes (`config.json`, `model.safetensors`, `model_card.md`).
+    #[arg(long, default_value = crate::perception::grasp::learned::detector::DEFAULT_MODEL_DIR)]
+    pub out: PathBuf,
+    /// The training folder: checkpoint, Adam's moments, state, `loss.csv`; a run resumes from it.
+    #[arg(long, default_value = "results/runs/train-grasp")]
+    pub work: PathBuf,
+    /// Training scenes (8-12 `seen` objects each).
+    #[arg(long, default_value_t = 48)]
+    pub scenes: usize,
+    /// Camera views per scene.
+    #[arg(long, default_value_t = 4)]
+    pub views: usize,
+    /// Steps in all (a resumed run counts the earlier ones).
+    #[arg(long, default_value_t = 3000)]
+    pub steps: usize,
+    /// Views per step.
+    #[arg(long, default_value_t = 2)]
+    pub batch: usize,
+    /// Peak learning rate (the paper's Adam: 0.001).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// The seed of the training scenes, the initial weights and every step's draws (not the
+    /// evaluation scenes' seed).
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// Stop this run after so many minutes (a later run resumes).
+    #[arg(long)]
+    pub minutes: Option<f64>,
+    /// Steps between checkpoints.
+    #[arg(long, default_value_t = 25)]
+    pub checkpoint_every: usize,
+    /// The paper's baseline: no local attention, one cylinder scale.
+    #[arg(long)]
+    pub ablation: bool,
+    /// The label cache.
+    #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
+    pub labels: PathBuf,
 }
 
 /// Arguments of `graspbench view`.
@@ -259,6 +323,10 @@ pub struct RunArgs {
     /// Where grasp candidates come from.
     #[arg(long, value_enum, default_value = "learned")]
     pub grasps: GraspSource,
+    /// The learned grasp detector's folder (`config.json`, `model.safetensors`), for
+    /// `--grasps learned`.
+    #[arg(long, default_value = crate::perception::grasp::learned::detector::DEFAULT_MODEL_DIR)]
+    pub grasp_model: PathBuf,
     /// Parallel trials (default: the number of cores). Results do not depend on it.
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,
@@ -306,6 +374,9 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Render(args) => commands::render::run(&args),
         Command::Dataset(args) => match &args.kind {
             DatasetKind::Grasp(a) => commands::dataset::run_grasp(a),
+        },
+        Command::Train(args) => match &args.kind {
+            TrainKind::Grasp(a) => commands::train::run_grasp(a),
         },
         Command::Eval(args) => match &args.kind {
             EvalKind::Grasp(a) => commands::eval::run_grasp(a),

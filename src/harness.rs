@@ -10,6 +10,7 @@ use crate::error::InputError;
 use crate::execution::observe::{camera_look_at, observation_configuration};
 use crate::math::{Pose3, Quat, Vec3};
 use crate::perception::grasp::gripper_model::GripperModel;
+use crate::perception::grasp::learned::detector::LearnedDetector;
 use crate::robot::{ArmJoints, Robot};
 use crate::scenario::{LoadedScenario, PlanObject, TrialPlan, make_plan};
 use crate::scene::view::MeshCache;
@@ -39,6 +40,9 @@ pub struct Harness {
     pub links: Vec<LinkSpec>,
     /// Render meshes of the objects and the robot, prepared once.
     pub meshes: MeshCache,
+    /// The learned grasp detector, when a run uses `--grasps learned` (loaded once, shared by
+    /// the trials).
+    pub learned_grasps: Option<Arc<LearnedDetector>>,
 }
 
 impl Harness {
@@ -116,7 +120,20 @@ impl Harness {
                 meshes.add(mesh);
             }
         }
-        Ok(Self { scenario, seed, catalog, assets, plans, robot, world_from_base, q_observe, gripper, links, meshes })
+        Ok(Self {
+            scenario,
+            seed,
+            catalog,
+            assets,
+            plans,
+            robot,
+            world_from_base,
+            q_observe,
+            gripper,
+            links,
+            meshes,
+            learned_grasps: None,
+        })
     }
 
     /// Builds the world of a trial: the objects at their drop poses (not yet settled) and the

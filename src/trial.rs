@@ -10,7 +10,9 @@ use crate::execution::{ArmDriver, ExecutionSettings, execute, plan_grasp};
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind, Verdict};
 use crate::perception::grasp::Grasp;
-use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, analytic_grasps};
+use crate::perception::grasp::analytic::{
+    AnalyticParams, CloudObservation, analytic_grasps, collision_free, prepare_cloud,
+};
 use crate::perception::grasp::free_space::DepthView;
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
 use crate::report::{PhaseRecord, TrialRecord};
@@ -236,8 +238,40 @@ fn trial_body(
             };
             analytic_grasps(&observation, &harness.gripper, &params, &mut rng)
         }
-        other => {
-            return error(format!("grasps `{}` are not built yet (issue 8)", other.name()));
+        GraspSource::Learned => {
+            let Some(detector) = harness.learned_grasps.as_deref() else {
+                return error("grasps `learned`: no model loaded (graspbench run loads it)".into());
+            };
+            let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
+            let cloud =
+                PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera);
+            let detection = match detector.detect(&cloud, &mut rng) {
+                Ok(d) => d,
+                Err(e) => return error(format!("learned grasps: {e:#}")),
+            };
+            // The scene's grasps on the target (their seed in its mask) that the arm can come
+            // down to, then the model-free collision checks on the observed cloud.
+            let max_tilt = s.motion.max_approach_tilt_deg.to_radians().cos();
+            let on_target: Vec<Grasp> = detection
+                .grasps
+                .iter()
+                .zip(&detection.seed_points)
+                .filter(|(g, i)| target_mask[cloud.pixels[**i as usize] as usize] && -g.approach.z >= max_tilt)
+                .map(|(g, _)| *g)
+                .collect();
+            let observation = CloudObservation {
+                cloud: &cloud,
+                target_mask: Some(&target_mask),
+                viewpoint: camera.position(),
+                depth: Some(DepthView { camera: &camera, depth_m: &frame.depth_m }),
+            };
+            let params = AnalyticParams {
+                pregrasp_m: s.motion.pregrasp_m,
+                max_tilt_deg: s.motion.max_approach_tilt_deg,
+                ..Default::default()
+            };
+            let prepared = prepare_cloud(&observation, &params, &mut rng);
+            collision_free(&prepared, &harness.gripper, &params, &on_target, params.top_k)
         }
     };
     timings.insert("grasps".into(), ms(t));

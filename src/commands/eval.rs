@@ -1,4 +1,4 @@
-//! `graspbench eval grasp --grasps analytic|oracle|random --split seen|similar|novel`: a grasp
+//! `graspbench eval grasp --grasps analytic|learned|oracle|random --split seen|similar|novel`: a grasp
 //! detector on the split's rendered scenes, graded as graspnetAPI grades (the analogues of the
 //! paper's Tables 2 and 3).
 
@@ -9,11 +9,13 @@ use crate::assets::{Catalog, DEFAULT_CATALOG};
 use crate::cli::GraspEvalArgs;
 use crate::perception::grasp::eval::DEFAULT_ROBOT_SETUP;
 use crate::perception::grasp::eval::evaluate::EvalSettings;
+use crate::perception::grasp::eval::methods::EvalMethod;
 use crate::perception::grasp::eval::scenes::SceneSettings;
 use crate::perception::grasp::eval::split_eval::{SplitData, SplitReport, evaluate_scenes};
 use crate::perception::grasp::gripper_model::GripperModel;
 use crate::perception::grasp::label_store::LabelCache;
 use crate::perception::grasp::labels::LabelParams;
+use crate::perception::grasp::learned::detector::LearnedDetector;
 use crate::robot::Robot;
 
 /// Runs the command.
@@ -26,7 +28,12 @@ pub fn run_grasp(args: &GraspEvalArgs) -> anyhow::Result<()> {
     let data = SplitData::load(&catalog, args.split, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
     let settings = SceneSettings { views: args.views, ..SceneSettings::default() };
     let scenes = data.scenes(args.seed, args.scenes, &settings);
-    let report = evaluate_scenes(&data, &scenes, &gripper, args.grasps, &EvalSettings::default(), args.seed);
+    let learned = match args.grasps {
+        EvalMethod::Learned => Some(LearnedDetector::load(&args.model, gripper.tcp_to_fingertip_m)?),
+        _ => None,
+    };
+    let report =
+        evaluate_scenes(&data, &scenes, &gripper, args.grasps, learned.as_ref(), &EvalSettings::default(), args.seed)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {

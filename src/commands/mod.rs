@@ -11,6 +11,7 @@ pub mod render;
 pub mod run;
 pub mod settle;
 mod shard;
+pub mod train;
 pub mod view;
 
 pub use shard::resolve_shard;

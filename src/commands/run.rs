@@ -20,6 +20,7 @@ use crate::cli::RunArgs;
 use crate::error::InputError;
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind};
+use crate::perception::grasp::learned::detector::LearnedDetector;
 use crate::report::jsonl::{JsonlWriter, read_records};
 use crate::report::output::{RunIdentity, write_reports};
 use crate::report::summary::table_markdown;
@@ -77,9 +78,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.grounding == Grounding::Learned {
         bail!("--grounding learned needs the vision-language model (issue 7), not built yet: use --grounding oracle");
     }
+    let mut harness = harness;
     if args.grasps == GraspSource::Learned {
-        bail!("--grasps learned needs the grasp model (issue 8), not built yet: use --grasps analytic or oracle");
+        let detector = LearnedDetector::load(&args.grasp_model, harness.gripper.tcp_to_fingertip_m)
+            .context("--grasps learned needs a trained grasp model (`graspbench train grasp`)")?;
+        harness.learned_grasps = Some(std::sync::Arc::new(detector));
     }
+    let harness = harness;
     let perception = Perception { grounding: args.grounding, grasps: args.grasps };
     let s = &harness.scenario.scenario;
     let out = args.out.clone().unwrap_or_else(|| {

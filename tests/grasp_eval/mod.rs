@@ -167,7 +167,7 @@ fn on_seen_scenes_oracle_beats_analytic_beats_random() {
     let scenes = data.scenes(7, 1, &SceneSettings { views: 2, ..SceneSettings::default() });
     assert!((8..=12).contains(&scenes[0].scene.objects.len()));
     let settings = EvalSettings::default();
-    let ap = |m: EvalMethod| evaluate_scenes(&data, &scenes, &gripper, m, &settings, 7);
+    let ap = |m: EvalMethod| evaluate_scenes(&data, &scenes, &gripper, m, None, &settings, 7).unwrap();
     let (oracle, analytic, random) = (ap(EvalMethod::Oracle), ap(EvalMethod::Analytic), ap(EvalMethod::Random));
     let aps = (oracle.ap.ap, analytic.ap.ap, random.ap.ap);
     assert!(aps.0 > aps.1 && aps.1 > aps.2, "oracle, analytic, random AP: {aps:?}");

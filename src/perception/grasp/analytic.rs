@@ -342,17 +342,7 @@ pub fn detect(
                 .map(|(x, y)| (Vec3::new(x, y, b.max.z), side))
         })
         .collect();
-    // Points on the fingers' boxes (closed, with the side each opens to), for the free-space
-    // test.
-    let finger_samples: Vec<(Vec3, f32)> = gripper
-        .aabbs_at(0.0, 0.0)
-        .iter()
-        .filter(|b| b.max.z >= window.z_max)
-        .flat_map(|b| {
-            let side = (b.min.y + b.max.y).signum();
-            box_surface_samples(b, 0.008).into_iter().map(move |p| (p, side))
-        })
-        .collect();
+    let finger_samples = finger_samples(gripper, &window);
     let per_seed: Vec<(Vec<Fit>, Vec<u32>, DetectionStats)> = seeds
         .par_iter()
         .enumerate()
@@ -521,6 +511,44 @@ pub fn detect(
     }
     stats.checked = checks;
     (kept, stats)
+}
+
+/// Points on the fingers' boxes (closed, with the side each opens to), for the free-space
+/// test.
+fn finger_samples(gripper: &GripperModel, window: &PadWindow) -> Vec<(Vec3, f32)> {
+    gripper
+        .aabbs_at(0.0, 0.0)
+        .iter()
+        .filter(|b| b.max.z >= window.z_max)
+        .flat_map(|b| {
+            let side = (b.min.y + b.max.y).signum();
+            box_surface_samples(b, 0.008).into_iter().map(move |p| (p, side))
+        })
+        .collect()
+}
+
+/// The grasps of another detector (in their order, at most `limit`) that pass step 6's
+/// model-free checks on a prepared cloud: no observed point in the swept gripper, the table
+/// clear, the fingers in seen free space. The learned detector proposes grasps without
+/// looking at collisions; the paper checks them after (its section 3.4, step 4).
+pub fn collision_free(
+    prepared: &PreparedCloud,
+    gripper: &GripperModel,
+    params: &AnalyticParams,
+    grasps: &[Grasp],
+    limit: usize,
+) -> Vec<Grasp> {
+    let window = PadWindow::of(gripper);
+    let samples = finger_samples(gripper, &window);
+    let free: Vec<bool> = grasps
+        .par_iter()
+        .map(|g| {
+            let per_finger_m = (0.5 * g.width_m + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
+            !in_hidden_space(prepared, &samples, g, per_finger_m, params)
+                && !collides(&prepared.collider, gripper, &window, g, per_finger_m, params)
+        })
+        .collect();
+    grasps.iter().zip(free).filter(|(_, f)| *f).map(|(g, _)| *g).take(limit).collect()
 }
 
 /// Whether more than `max_hidden_fraction` of either opened finger's points at the grasp lie

@@ -1,5 +1,7 @@
 //! The grasp detectors the evaluation compares, run on one view: `analytic` (the observed
-//! cloud, scene-level), `oracle` (the true meshes, view-independent) and `random`.
+//! cloud, scene-level), `learned` (the trained model on the observed cloud, its grasps then
+//! collision-checked on that cloud), `oracle` (the true meshes, view-independent) and
+//! `random`.
 
 use std::time::Instant;
 
@@ -7,9 +9,10 @@ use serde::{Deserialize, Serialize};
 
 use super::scenes::GraspScene;
 use crate::perception::grasp::Grasp;
-use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, detect, prepare_cloud};
+use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, collision_free, detect, prepare_cloud};
 use crate::perception::grasp::free_space::DepthView;
 use crate::perception::grasp::gripper_model::GripperModel;
+use crate::perception::grasp::learned::detector::LearnedDetector;
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
 use crate::perception::grasp::random::random_grasps;
 use crate::rng::TrialRng;
@@ -21,6 +24,8 @@ use crate::sensor::PointCloud;
 pub enum EvalMethod {
     /// The analytic detector on the observed cloud, every object at once.
     Analytic,
+    /// The learned detector (issue 8) on the observed cloud.
+    Learned,
     /// Oracle grasps on every object's true mesh.
     Oracle,
     /// Random grasps on the observed cloud.
@@ -32,16 +37,16 @@ impl EvalMethod {
     pub fn name(self) -> &'static str {
         match self {
             EvalMethod::Analytic => "analytic",
+            EvalMethod::Learned => "learned",
             EvalMethod::Oracle => "oracle",
             EvalMethod::Random => "random",
         }
     }
-
-    /// Trained parameters (none of these is trained).
-    pub fn parameters(self) -> usize {
-        0
-    }
 }
+
+/// Grasps the learned detector's output is cut to after the collision check (as many as the
+/// analytic detector returns on a scene).
+pub const LEARNED_GRASPS: usize = 400;
 
 /// The analytic detector's settings for whole scenes: more samples (the scene holds 8-12
 /// objects), many grasps returned (the evaluation takes each object's best ten).
@@ -52,16 +57,19 @@ pub fn scene_analytic_params() -> AnalyticParams {
 /// Random grasps per view.
 pub const RANDOM_GRASPS: usize = 400;
 
-/// Runs a detector on one view; returns its grasps and its milliseconds.
+/// Runs a detector on one view; returns its grasps and its milliseconds (`learned` must be
+/// given for [`EvalMethod::Learned`]).
+#[allow(clippy::too_many_arguments)]
 pub fn run_method(
     method: EvalMethod,
+    learned: Option<&LearnedDetector>,
     scene: &GraspScene,
     cloud: &PointCloud,
     depth_m: &[f32],
     view: usize,
     gripper: &GripperModel,
     rng: &mut TrialRng,
-) -> (Vec<Grasp>, f64) {
+) -> anyhow::Result<(Vec<Grasp>, f64)> {
     let start = Instant::now();
     let camera = &scene.cameras[view];
     let observation = CloudObservation {
@@ -76,6 +84,13 @@ pub fn run_method(
             let prepared = prepare_cloud(&observation, &params, rng);
             detect(&prepared, false, gripper, &params, rng).0
         }
+        EvalMethod::Learned => {
+            let detector = learned.ok_or_else(|| anyhow::anyhow!("`--grasps learned` needs a loaded model"))?;
+            let detection = detector.detect(cloud, rng)?;
+            let params = scene_analytic_params();
+            let prepared = prepare_cloud(&observation, &params, rng);
+            collision_free(&prepared, gripper, &params, &detection.grasps, LEARNED_GRASPS)
+        }
         EvalMethod::Oracle => {
             let params = OracleParams { top_k: 20, ..OracleParams::default() };
             (0..scene.scene.objects.len()).flat_map(|k| oracle_grasps(&scene.scene, k, gripper, &params, rng)).collect()
@@ -87,5 +102,5 @@ pub fn run_method(
             random_grasps(prepared.collider.points(), RANDOM_GRASPS, 0.10, gripper.tcp_to_fingertip_m, rng)
         }
     };
-    (grasps, start.elapsed().as_secs_f64() * 1e3)
+    Ok((grasps, start.elapsed().as_secs_f64() * 1e3))
 }

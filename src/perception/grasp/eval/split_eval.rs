@@ -17,6 +17,8 @@ use crate::perception::grasp::gripper_model::GripperModel;
 use crate::perception::grasp::label_index::LabelIndex;
 use crate::perception::grasp::label_store::LabelCache;
 use crate::perception::grasp::labels::{LabelParams, ObjectLabels};
+use crate::perception::grasp::learned::detector::LearnedDetector;
+use crate::perception::grasp::learned::model::GraspModel;
 use crate::perception::grasp::surface_points::SurfacePoints;
 use crate::rng::{Stream, trial_rng};
 use crate::scene::view::{MeshCache, render_scene};
@@ -177,9 +179,10 @@ pub fn evaluate_scenes(
     scenes: &[GraspScene],
     gripper: &GripperModel,
     method: EvalMethod,
+    learned: Option<&LearnedDetector>,
     settings: &EvalSettings,
     seed: u64,
-) -> SplitReport {
+) -> anyhow::Result<SplitReport> {
     let mut tables: Vec<PrecisionTable> = Vec::new();
     let mut scale: [Vec<PrecisionTable>; 3] = Default::default();
     let mut ms = Vec::new();
@@ -191,7 +194,8 @@ pub fn evaluate_scenes(
         for v in 0..scene.cameras.len() {
             let rendered = render_view(data, scene, seed, v);
             let mut rng = trial_rng(seed, view_key(scene, v), Stream::Perception);
-            let (grasps, t) = run_method(method, scene, &rendered.cloud, &rendered.frame.depth_m, v, gripper, &mut rng);
+            let (grasps, t) =
+                run_method(method, learned, scene, &rendered.cloud, &rendered.frame.depth_m, v, gripper, &mut rng)?;
             ms.push(t);
             let result = view.evaluate(&grasps);
             graded += result.grades.len();
@@ -211,16 +215,19 @@ pub fn evaluate_scenes(
     }
     ms.sort_by(f64::total_cmp);
     let views = tables.len();
-    SplitReport {
+    Ok(SplitReport {
         split: data.split,
         method,
         scenes: scenes.len(),
         views,
         ap: average_precision(&tables),
         scale: std::array::from_fn(|c| average_precision(&scale[c])),
-        parameters: method.parameters(),
+        parameters: match (method, learned) {
+            (EvalMethod::Learned, Some(d)) => GraspModel::parameter_count(&d.varmap),
+            _ => 0,
+        },
         median_ms: ms.get(ms.len() / 2).copied().unwrap_or(0.0),
         graded_per_view: graded as f64 / views.max(1) as f64,
         grades,
-    }
+    })
 }

@@ -1,0 +1,135 @@
+//! `graspbench train grasp`: trains the learned grasp detector on rendered `seen` scenes of a
+//! training seed (labels from the cache), resumable from its work folder, and writes the model
+//! folder (`config.json`, `model.safetensors`, `model_card.md`).
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::Context;
+use rayon::prelude::*;
+
+use crate::assets::{Catalog, DEFAULT_CATALOG};
+use crate::cli::GraspTrainArgs;
+use crate::perception::grasp::eval::DEFAULT_ROBOT_SETUP;
+use crate::perception::grasp::eval::scenes::EvalSplit;
+use crate::perception::grasp::eval::split_eval::SplitData;
+use crate::perception::grasp::gripper_model::GripperModel;
+use crate::perception::grasp::label_store::LabelCache;
+use crate::perception::grasp::labels::LabelParams;
+use crate::perception::grasp::learned::config::GraspNetConfig;
+use crate::perception::grasp::learned::data::training_views;
+use crate::perception::grasp::learned::detector::model_files;
+use crate::perception::grasp::learned::model::GraspModel;
+use crate::perception::grasp::learned::targets::GraspTable;
+use crate::perception::grasp::learned::train::{RunBudget, TrainSettings, WorkFiles, train};
+use crate::robot::Robot;
+
+/// Runs the command.
+pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let cfg = GraspNetConfig { ablation: args.ablation, ..GraspNetConfig::cpu() };
+    cfg.validate().map_err(|e| anyhow::anyhow!("model config: {e}"))?;
+    anyhow::ensure!(args.batch > 0, "--batch must be positive");
+    anyhow::ensure!(args.scenes > 0 && args.views > 0, "--scenes and --views must be positive");
+    anyhow::ensure!(
+        args.seed != crate::perception::grasp::eval::DEFAULT_SEED,
+        "--seed {} is the evaluation scenes' seed: train on other scenes",
+        args.seed
+    );
+    let catalog = Catalog::load(Path::new(DEFAULT_CATALOG))?;
+    let robot = Robot::load(Path::new(DEFAULT_ROBOT_SETUP))?;
+    let gripper = GripperModel::from_robot(&robot);
+    let cache = LabelCache::new(&args.labels);
+    let data =
+        SplitData::load(&catalog, EvalSplit::Seen, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
+    let tables: Vec<Arc<GraspTable>> = data.labels.par_iter().map(|l| Arc::new(GraspTable::new(l))).collect();
+    eprintln!("label tables of {} objects ({:.1} s)", tables.len(), start.elapsed().as_secs_f64());
+    let views = training_views(&data, &tables, args.seed, args.scenes, args.views, &cfg, &|i| {
+        if i % 8 == 0 {
+            eprintln!("training scene {i}");
+        }
+    });
+    eprintln!("{} training views ({:.1} s)", views.len(), start.elapsed().as_secs_f64());
+    let settings = TrainSettings {
+        steps: args.steps,
+        batch: args.batch,
+        lr: args.lr,
+        seed: args.seed,
+        checkpoint_every: args.checkpoint_every,
+    };
+    let budget = RunBudget { seconds: args.minutes.map(|m| m * 60.0), steps: None };
+    let t0 = Instant::now();
+    let (_, varmap, state) = train(&cfg, &settings, &views, &args.work, budget, &mut |step, terms| {
+        if step % 10 == 0 {
+            eprintln!(
+                "step {step}: loss {:.4} (seg {:.3}, approach {:.3}, rotation {:.3}, tolerance {:.3}) {:.1} s/step",
+                terms.total,
+                terms.segmentation,
+                terms.approach,
+                terms.rotation,
+                terms.tolerance,
+                t0.elapsed().as_secs_f64() / step.max(1) as f64
+            );
+        }
+    })?;
+    let (config_path, weights_path) = model_files(&args.out);
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    varmap.save(&weights_path).with_context(|| format!("writing {}", weights_path.display()))?;
+    std::fs::write(&config_path, serde_json::to_string_pretty(&cfg)? + "\n")?;
+    let card = model_card(&cfg, &settings, &state, GraspModel::parameter_count(&varmap), args, views.len());
+    std::fs::write(args.out.join("model_card.md"), card)?;
+    let files = WorkFiles { dir: args.work.clone() };
+    println!(
+        "trained {} of {} steps ({:.0} s of training in all); wrote {} (loss curve {})",
+        state.step,
+        settings.steps,
+        state.wall_s,
+        args.out.display(),
+        files.losses().display()
+    );
+    Ok(())
+}
+
+fn model_card(
+    cfg: &GraspNetConfig,
+    settings: &TrainSettings,
+    state: &crate::perception::grasp::learned::train::TrainState,
+    parameters: usize,
+    args: &GraspTrainArgs,
+    views: usize,
+) -> String {
+    format!(
+        "# Learned grasp detector{}\n\n\
+         The grasp model of Li et al. 2025 (section 3.3), scaled for two CPU cores; see\n\
+         `src/perception/grasp/learned/`. {} parameters.\n\n\
+         - Input: {} points of the workspace cloud (the paper: 20,000); set abstractions of {} and {}\n\
+           centres; width {}; {} seeds; {} views, {} angles, {} depths; local attention {}.\n\
+         - Data: {} rendered views of {} `seen` scenes at seed {} (the evaluation scenes use another\n\
+           seed), noisy depth as the camera sees it; force-closure labels from `data/labels`.\n\
+         - Training: {} of {} steps, {} views a step, Adam at {} (cosine to a tenth), seed {};\n\
+           {:.0} s of training on this machine.\n\
+         - Evaluate: `graspbench eval grasp --grasps learned --model {} --split seen|similar|novel`.\n",
+        if cfg.ablation { " (ablation: no local attention, one cylinder)" } else { "" },
+        parameters,
+        cfg.points,
+        cfg.sa1_centres,
+        cfg.sa2_centres,
+        cfg.width,
+        cfg.seeds,
+        cfg.views,
+        cfg.angles,
+        cfg.depths_m.len(),
+        if cfg.ablation { "off" } else { "on" },
+        views,
+        args.scenes,
+        args.seed,
+        state.step,
+        settings.steps,
+        settings.batch,
+        settings.lr,
+        settings.seed,
+        state.wall_s,
+        args.out.display(),
+    )
+}

@@ -1,0 +1,144 @@
+//! The learned grasp detector's sizes (the paper's section 3.3, scaled for two CPU cores), with
+//! serde defaults and presets.
+
+use serde::{Deserialize, Serialize};
+
+/// Sizes of the model; `GraspNetConfig::default()` is the 2-core preset (`cpu`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GraspNetConfig {
+    /// Input points sampled from the scene cloud (default: 4096; the paper: 20,000).
+    pub points: usize,
+    /// Centres of the first set abstraction (default: 1024).
+    pub sa1_centres: usize,
+    /// Ball radius of the first set abstraction, metres (default: 0.03).
+    pub sa1_radius_m: f32,
+    /// Centres of the second set abstraction (default: 256).
+    pub sa2_centres: usize,
+    /// Ball radius of the second set abstraction, metres (default: 0.08).
+    pub sa2_radius_m: f32,
+    /// Points per ball (default: 16).
+    pub group_points: usize,
+    /// Feature width of the encoder and heads (default: 128).
+    pub width: usize,
+    /// Attention heads of the transformer block (default: 4).
+    pub heads: usize,
+    /// Seeds the grasp heads see (default: 256; the paper: 1024).
+    pub seeds: usize,
+    /// Approach views, spread over the sphere (default: 60; GraspNet: 300).
+    pub views: usize,
+    /// In-plane angles in [0, pi) (default: 12, as GraspNet).
+    pub angles: usize,
+    /// Fingertip reach past the seed, metres (default: 0.01 .. 0.04, as GraspNet and the labels).
+    pub depths_m: Vec<f32>,
+    /// Radii of the four grouping cylinders, metres (default: 0.02 .. 0.05).
+    pub cylinder_radii_m: Vec<f32>,
+    /// How far along the approach each cylinder reaches past the seed, metres (default:
+    /// 0.01 .. 0.04).
+    pub cylinder_depths_m: Vec<f32>,
+    /// How far behind the seed every cylinder starts, metres (default: 0.02).
+    pub cylinder_back_m: f32,
+    /// Points per cylinder (default: 16).
+    pub cylinder_points: usize,
+    /// Seeds each seed attends to in the local attention (default: 8).
+    pub local_neighbours: usize,
+    /// The paper's baseline: no local attention and one cylinder scale (default: false).
+    pub ablation: bool,
+}
+
+impl Default for GraspNetConfig {
+    fn default() -> Self {
+        Self::cpu()
+    }
+}
+
+impl GraspNetConfig {
+    /// The preset trained here: sized so that a training step of one scene takes well under a
+    /// second on two cores.
+    pub fn cpu() -> Self {
+        Self {
+            points: 4096,
+            sa1_centres: 1024,
+            sa1_radius_m: 0.03,
+            sa2_centres: 256,
+            sa2_radius_m: 0.08,
+            group_points: 16,
+            width: 128,
+            heads: 4,
+            seeds: 256,
+            views: 60,
+            angles: 12,
+            depths_m: vec![0.01, 0.02, 0.03, 0.04],
+            cylinder_radii_m: vec![0.02, 0.03, 0.04, 0.05],
+            cylinder_depths_m: vec![0.01, 0.02, 0.03, 0.04],
+            cylinder_back_m: 0.02,
+            cylinder_points: 16,
+            local_neighbours: 8,
+            ablation: false,
+        }
+    }
+
+    /// A tiny model for tests.
+    pub fn tiny() -> Self {
+        Self {
+            points: 256,
+            sa1_centres: 64,
+            sa2_centres: 16,
+            group_points: 8,
+            width: 16,
+            heads: 2,
+            seeds: 16,
+            views: 8,
+            angles: 4,
+            cylinder_points: 8,
+            local_neighbours: 4,
+            ..Self::cpu()
+        }
+    }
+
+    /// The cylinder scales the model groups with (one in the ablation).
+    pub fn cylinder_scales(&self) -> Vec<(f32, f32)> {
+        let all: Vec<(f32, f32)> =
+            self.cylinder_radii_m.iter().copied().zip(self.cylinder_depths_m.iter().copied()).collect();
+        if self.ablation { vec![all[all.len() - 1]] } else { all }
+    }
+
+    /// Checks the sizes fit together; the error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("points", self.points),
+            ("sa1_centres", self.sa1_centres),
+            ("sa2_centres", self.sa2_centres),
+            ("group_points", self.group_points),
+            ("width", self.width),
+            ("heads", self.heads),
+            ("seeds", self.seeds),
+            ("views", self.views),
+            ("angles", self.angles),
+            ("cylinder_points", self.cylinder_points),
+            ("local_neighbours", self.local_neighbours),
+        ];
+        if let Some((name, _)) = positive.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("`{name}` must be positive"));
+        }
+        if self.sa1_centres > self.points || self.sa2_centres > self.sa1_centres {
+            return Err("need points >= sa1_centres >= sa2_centres".into());
+        }
+        if self.sa2_centres < 3 {
+            return Err("`sa2_centres` must be at least 3 (interpolation takes 3 neighbours)".into());
+        }
+        if !self.width.is_multiple_of(self.heads) {
+            return Err(format!("`width` ({}) must be a multiple of `heads` ({})", self.width, self.heads));
+        }
+        if self.depths_m.is_empty() || self.depths_m.len() > 4 {
+            return Err("`depths_m` must hold 1 to 4 depths (the labels have 4)".into());
+        }
+        if self.cylinder_radii_m.is_empty() || self.cylinder_radii_m.len() != self.cylinder_depths_m.len() {
+            return Err("`cylinder_radii_m` and `cylinder_depths_m` must be non-empty and of one length".into());
+        }
+        if self.local_neighbours > self.seeds {
+            return Err("`local_neighbours` must not exceed `seeds`".into());
+        }
+        Ok(())
+    }
+}

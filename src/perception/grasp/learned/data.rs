@@ -1,0 +1,219 @@
+//! Training data of the learned detector: rendered views of `seen` scenes drawn with a
+//! training seed (never the evaluation scenes), each point with its object, and for each step
+//! a sample: the model's input points, the segmentation targets, scale-balanced seeds from the
+//! true objects, and the seeds' grasp targets from the labels.
+
+use std::sync::Arc;
+
+use rand::RngExt;
+use rayon::prelude::*;
+
+use super::config::GraspNetConfig;
+use super::model::centre_cloud;
+use super::seeds::balanced_seeds;
+use super::targets::{GraspTable, SeedTargets, seed_targets};
+use crate::math::{Pose3, Vec3};
+use crate::perception::grasp::eval::scenes::SceneSettings;
+use crate::perception::grasp::eval::split_eval::{SplitData, render_view};
+use crate::rng::TrialRng;
+use crate::sensor::PointCloud;
+
+/// No object (the table, the background).
+pub const NO_OBJECT: u16 = u16::MAX;
+
+/// The box of the table top the detector looks at, about the table's middle: half-extents and
+/// height range, metres (the evaluation scenes' region is 0.30 x 0.24 m; objects roll a little
+/// beyond it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Workspace {
+    /// Its middle on the table (z ignored).
+    pub centre: Vec3,
+    /// Half-extents along x and y.
+    pub half_m: [f32; 2],
+    /// Lowest and highest z.
+    pub z_m: [f32; 2],
+}
+
+impl Default for Workspace {
+    fn default() -> Self {
+        Self { centre: Vec3::ZERO, half_m: [0.3, 0.3], z_m: [-0.01, 0.3] }
+    }
+}
+
+impl Workspace {
+    /// Whether a world point is inside.
+    pub fn contains(&self, p: Vec3) -> bool {
+        (p.x - self.centre.x).abs() <= self.half_m[0]
+            && (p.y - self.centre.y).abs() <= self.half_m[1]
+            && p.z >= self.z_m[0]
+            && p.z <= self.z_m[1]
+    }
+
+    /// The indices of a cloud's points inside.
+    pub fn select(&self, cloud: &PointCloud) -> Vec<u32> {
+        (0..cloud.len() as u32).filter(|&i| self.contains(cloud.points[i as usize])).collect()
+    }
+}
+
+/// An object of a training view: its pose and its labels.
+#[derive(Clone)]
+pub struct ViewObject {
+    /// Its pose.
+    pub world_from_object: Pose3,
+    /// Its labels by point.
+    pub table: Arc<GraspTable>,
+}
+
+/// One rendered view: its workspace points (world) and each point's object.
+pub struct TrainView {
+    /// Points, world frame.
+    pub points: Vec<Vec3>,
+    /// Each point's object (index into `objects`) or [`NO_OBJECT`].
+    pub object: Vec<u16>,
+    /// The scene's objects.
+    pub objects: Arc<Vec<ViewObject>>,
+}
+
+/// Points kept per view, as a multiple of the model's input (the rest are never drawn).
+const POOL_FACTOR: usize = 3;
+
+/// Renders views `0..views` of scenes `0..scenes` of `data`'s split at `seed` (use a training
+/// seed: the evaluation scenes come from [`crate::perception::grasp::eval::DEFAULT_SEED`]).
+pub fn training_views(
+    data: &SplitData,
+    tables: &[Arc<GraspTable>],
+    seed: u64,
+    scenes: usize,
+    views: usize,
+    cfg: &GraspNetConfig,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Vec<TrainView> {
+    let settings = SceneSettings { views, ..SceneSettings::default() };
+    let workspace = Workspace::default();
+    (0..scenes)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let scene = crate::perception::grasp::eval::scenes::build_grasp_scene(
+                &data.objects,
+                data.split,
+                seed,
+                i,
+                &settings,
+            );
+            let objects: Arc<Vec<ViewObject>> = Arc::new(
+                scene
+                    .members
+                    .iter()
+                    .enumerate()
+                    .map(|(k, &m)| ViewObject {
+                        world_from_object: scene.scene.object_pose(k),
+                        table: tables[m].clone(),
+                    })
+                    .collect(),
+            );
+            let ids: Vec<u16> = scene.scene.objects.iter().map(|o| o.instance_id).collect();
+            let out: Vec<TrainView> = (0..scene.cameras.len())
+                .map(|v| {
+                    let rendered = render_view(data, &scene, seed, v);
+                    let keep = workspace.select(&rendered.cloud);
+                    // An even thinning to the pool size, deterministic.
+                    let pool = cfg.points * POOL_FACTOR;
+                    let step = (keep.len() / pool).max(1);
+                    let mut points = Vec::new();
+                    let mut object = Vec::new();
+                    for &i in keep.iter().step_by(step) {
+                        let px = rendered.cloud.pixels[i as usize] as usize;
+                        let seg = rendered.frame.seg[px];
+                        points.push(rendered.cloud.points[i as usize]);
+                        object.push(ids.iter().position(|&id| id == seg).map_or(NO_OBJECT, |k| k as u16));
+                    }
+                    TrainView { points, object, objects: objects.clone() }
+                })
+                .collect();
+            progress(i);
+            out
+        })
+        .collect()
+}
+
+/// One training sample.
+pub struct Sample {
+    /// The model's input points, centred.
+    pub points: Vec<Vec3>,
+    /// The centre subtracted.
+    pub mean: Vec3,
+    /// 1 on objects, per point.
+    pub foreground: Vec<f32>,
+    /// Offsets to the object's centre `[N * 3]`, metres.
+    pub offsets_m: Vec<f32>,
+    /// Seeds (indices into `points`).
+    pub seeds: Vec<u32>,
+    /// Their targets.
+    pub targets: Vec<SeedTargets>,
+}
+
+/// `count` distinct indices of `0..n` in a random order (all of them, then repeats, when
+/// `n < count`).
+pub fn draw_indices(n: usize, count: usize, rng: &mut TrialRng) -> Vec<u32> {
+    let mut all: Vec<u32> = (0..n as u32).collect();
+    let take = count.min(n);
+    for i in 0..take {
+        let j = rng.random_range(i..n);
+        all.swap(i, j);
+    }
+    all.truncate(take);
+    let mut k = 0;
+    while all.len() < count && n > 0 {
+        all.push(all[k]);
+        k += 1;
+    }
+    all
+}
+
+/// A sample of `view`: `cfg.points` points drawn at random, seeds balanced over the true
+/// objects, and their targets at the model's views.
+pub fn make_sample(view: &TrainView, cfg: &GraspNetConfig, model_views: &[Vec3], rng: &mut TrialRng) -> Sample {
+    let idx = draw_indices(view.points.len(), cfg.points, rng);
+    let world: Vec<Vec3> = idx.iter().map(|&i| view.points[i as usize]).collect();
+    let object: Vec<u16> = idx.iter().map(|&i| view.object[i as usize]).collect();
+    let mut points = world.clone();
+    let mean = centre_cloud(&mut points);
+    // Object centres: the mean of their drawn points.
+    let n_obj = view.objects.len();
+    let mut sums = vec![(Vec3::ZERO, 0usize); n_obj];
+    for (p, &o) in world.iter().zip(&object) {
+        if o != NO_OBJECT {
+            sums[o as usize].0 += *p;
+            sums[o as usize].1 += 1;
+        }
+    }
+    let mut foreground = Vec::with_capacity(world.len());
+    let mut offsets_m = Vec::with_capacity(world.len() * 3);
+    let mut groups: Vec<Vec<u32>> = vec![Vec::new(); n_obj];
+    for (i, (p, &o)) in world.iter().zip(&object).enumerate() {
+        if o == NO_OBJECT {
+            foreground.push(0.0);
+            offsets_m.extend([0.0; 3]);
+        } else {
+            let (s, n) = sums[o as usize];
+            foreground.push(1.0);
+            offsets_m.extend((s / n as f32 - *p).to_array());
+            groups[o as usize].push(i as u32);
+        }
+    }
+    groups.retain(|g| !g.is_empty());
+    let seeds = balanced_seeds(&points, &groups, cfg.seeds);
+    let targets = seeds
+        .iter()
+        .map(|&s| {
+            let o = object[s as usize];
+            if o == NO_OBJECT {
+                return SeedTargets::none(model_views.len(), cfg.depths_m.len(), cfg.angles);
+            }
+            let obj = &view.objects[o as usize];
+            let local = obj.world_from_object.inverse().transform_point(world[s as usize]);
+            seed_targets(&obj.table, local, obj.world_from_object.rotation, model_views, cfg.angles, cfg.depths_m.len())
+        })
+        .collect();
+    Sample { points, mean, foreground, offsets_m, seeds, targets }
+}

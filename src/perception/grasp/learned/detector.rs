@@ -1,0 +1,123 @@
+//! The learned detector at test time: the cloud's workspace points, drawn down to the model's
+//! input, encoded and segmented; seeds balanced over the predicted objects; per seed the best
+//! view, and per depth the best in-plane angle with its score and width: scored 6-DoF grasps.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use candle_core::Tensor;
+use candle_nn::VarMap;
+
+use super::config::GraspNetConfig;
+use super::data::{Workspace, draw_indices};
+use super::model::{GraspModel, centre_cloud};
+use super::seeds::{balanced_seeds, cluster_by_centre};
+use crate::math::Vec3;
+use crate::perception::grasp::Grasp;
+use crate::perception::grasp::labels::closing_direction;
+use crate::rng::TrialRng;
+use crate::sensor::PointCloud;
+
+/// Where the shipped model lives.
+pub const DEFAULT_MODEL_DIR: &str = "assets/models/grasp";
+/// Grasps scoring below this are dropped.
+pub const MIN_SCORE: f32 = 0.02;
+
+/// A trained model ready to detect.
+pub struct LearnedDetector {
+    /// The model.
+    pub model: GraspModel,
+    /// Its weights.
+    pub varmap: VarMap,
+    /// Where grasps are looked for.
+    pub workspace: Workspace,
+    /// How far the fingertips reach past a grasp's centre, metres (the gripper's).
+    pub tcp_to_fingertip_m: f32,
+}
+
+/// A detection: the grasps (best first) and, for each, the cloud point its seed was.
+pub struct Detection {
+    /// The grasps.
+    pub grasps: Vec<Grasp>,
+    /// Index into the input cloud of each grasp's seed.
+    pub seed_points: Vec<u32>,
+    /// Milliseconds the model took.
+    pub ms: f64,
+}
+
+/// The files of a model folder: `config.json` (a [`GraspNetConfig`]) and
+/// `model.safetensors`.
+pub fn model_files(dir: &Path) -> (PathBuf, PathBuf) {
+    (dir.join("config.json"), dir.join("model.safetensors"))
+}
+
+impl LearnedDetector {
+    /// Loads the model of a folder (see [`model_files`]).
+    pub fn load(dir: &Path, tcp_to_fingertip_m: f32) -> anyhow::Result<Self> {
+        let (config, weights) = model_files(dir);
+        let text = std::fs::read_to_string(&config).with_context(|| {
+            format!("reading {} (train one with `graspbench train grasp --out {}`)", config.display(), dir.display())
+        })?;
+        let cfg: GraspNetConfig =
+            serde_json::from_str(&text).with_context(|| format!("{}: not a grasp model config", config.display()))?;
+        cfg.validate().map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
+        let (model, varmap) =
+            GraspModel::load(&cfg, &weights).with_context(|| format!("loading the weights {}", weights.display()))?;
+        Ok(Self { model, varmap, workspace: Workspace::default(), tcp_to_fingertip_m })
+    }
+
+    /// Grasps on the cloud (world frame).
+    pub fn detect(&self, cloud: &PointCloud, rng: &mut TrialRng) -> anyhow::Result<Detection> {
+        let start = Instant::now();
+        let cfg = &self.model.cfg;
+        let inside = self.workspace.select(cloud);
+        if inside.len() < cfg.sa1_centres {
+            return Ok(Detection { grasps: Vec::new(), seed_points: Vec::new(), ms: 0.0 });
+        }
+        let pick = draw_indices(inside.len(), cfg.points, rng);
+        let cloud_index: Vec<u32> = pick.iter().map(|&i| inside[i as usize]).collect();
+        let mut points: Vec<Vec3> = cloud_index.iter().map(|&i| cloud.points[i as usize]).collect();
+        let mean = centre_cloud(&mut points);
+        let encoded = self.model.encode(&points)?;
+        let fg: Vec<bool> = encoded.foreground_logit.to_vec1::<f32>()?.into_iter().map(|l| l > 0.0).collect();
+        let offsets = encoded.centre_offset_m.to_vec2::<f32>()?;
+        let centres: Vec<Vec3> = points.iter().zip(&offsets).map(|(p, o)| *p + Vec3::new(o[0], o[1], o[2])).collect();
+        let groups = cluster_by_centre(&fg, &centres);
+        let seeds = balanced_seeds(&points, &groups, cfg.seeds);
+        let heads = self.model.forward_seeds(&points, &encoded, &seeds, None)?;
+        let graspable = candle_nn::ops::sigmoid(&heads.graspable_logit)?.to_vec1::<f32>()?;
+        let views = heads.view_scores.argmax(1)?.to_vec1::<u32>()?;
+        let angle = heads.angle_logits.argmax(2)?; // [S, D]
+        let pick_at = |t: &Tensor| -> anyhow::Result<Vec<Vec<f32>>> {
+            Ok(t.contiguous()?.gather(&angle.unsqueeze(2)?.contiguous()?, 2)?.squeeze(2)?.to_vec2::<f32>()?)
+        };
+        let scores = pick_at(&heads.scores)?;
+        let widths = pick_at(&heads.widths_m)?;
+        let angles = angle.to_vec2::<u32>()?;
+        let mut out: Vec<(Grasp, u32)> = Vec::new();
+        for (s, &seed) in seeds.iter().enumerate() {
+            let approach = self.model.views[views[s] as usize];
+            let p = points[seed as usize] + mean;
+            for (d, &depth_m) in cfg.depths_m.iter().enumerate() {
+                let score = scores[s][d].clamp(0.0, 1.0) * graspable[s];
+                if score < MIN_SCORE {
+                    continue;
+                }
+                let grasp = Grasp {
+                    center_m: p + approach * (depth_m - self.tcp_to_fingertip_m),
+                    approach,
+                    closing: closing_direction(approach, angles[s][d] as usize, cfg.angles),
+                    width_m: widths[s][d].clamp(0.0, 0.1),
+                    depth_m: self.tcp_to_fingertip_m,
+                    score,
+                };
+                out.push((grasp, cloud_index[seed as usize]));
+            }
+        }
+        out.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));
+        let ms = start.elapsed().as_secs_f64() * 1e3;
+        let (grasps, seed_points) = out.into_iter().unzip();
+        Ok(Detection { grasps, seed_points, ms })
+    }
+}

@@ -1,0 +1,176 @@
+//! The learned grasp detector's building blocks in candle: shared MLPs (PointNet's 1x1
+//! convolutions written as matmuls), a layer norm and attention from plain ops (candle's
+//! fused LayerNorm and `softmax_last_dim` pass no gradient back), the transformer block
+//! after the set abstraction, and the local attention among neighbouring seeds.
+
+use candle_core::{D, Module, Result, Tensor};
+use candle_nn::{Linear, VarBuilder, linear};
+
+/// Linear layers with ReLU between them (and after the last when `relu_last`), applied to the
+/// last dimension: PointNet's shared MLP.
+pub struct SharedMlp {
+    layers: Vec<Linear>,
+    relu_last: bool,
+}
+
+impl SharedMlp {
+    /// Layers `dims[0] -> dims[1] -> ...`, named `0`, `1`, ... under `vb`.
+    pub fn new(dims: &[usize], relu_last: bool, vb: VarBuilder) -> Result<Self> {
+        let layers =
+            dims.windows(2).enumerate().map(|(i, w)| linear(w[0], w[1], vb.pp(i))).collect::<Result<Vec<_>>>()?;
+        Ok(Self { layers, relu_last })
+    }
+}
+
+impl Module for SharedMlp {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mut x = x.clone();
+        let n = self.layers.len();
+        for (i, l) in self.layers.iter().enumerate() {
+            x = l.forward(&x)?;
+            if i + 1 < n || self.relu_last {
+                x = x.relu()?;
+            }
+        }
+        Ok(x)
+    }
+}
+
+/// Layer norm over the last dimension from plain ops (so that it trains).
+pub struct PlainLayerNorm {
+    gamma: Tensor,
+    beta: Tensor,
+}
+
+impl PlainLayerNorm {
+    /// A norm over `dim` channels (`gamma` starts at 1, `beta` at 0).
+    pub fn new(dim: usize, vb: VarBuilder) -> Result<Self> {
+        Ok(Self {
+            gamma: vb.get_with_hints(dim, "gamma", candle_nn::Init::Const(1.0))?,
+            beta: vb.get_with_hints(dim, "beta", candle_nn::Init::Const(0.0))?,
+        })
+    }
+}
+
+impl Module for PlainLayerNorm {
+    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+        let mean = x.mean_keepdim(D::Minus1)?;
+        let centred = x.broadcast_sub(&mean)?;
+        let var = centred.sqr()?.mean_keepdim(D::Minus1)?;
+        let normed = centred.broadcast_div(&(var + 1e-5)?.sqrt()?)?;
+        normed.broadcast_mul(&self.gamma)?.broadcast_add(&self.beta)
+    }
+}
+
+/// A pre-norm transformer block over a set of tokens `[T, C]` with a learned position
+/// encoding of their coordinates.
+pub struct TransformerBlock {
+    position: SharedMlp,
+    norm1: PlainLayerNorm,
+    qkv: Linear,
+    out: Linear,
+    norm2: PlainLayerNorm,
+    ffn: SharedMlp,
+    heads: usize,
+}
+
+impl TransformerBlock {
+    /// A block of width `dim` with `heads` heads.
+    pub fn new(dim: usize, heads: usize, vb: VarBuilder) -> Result<Self> {
+        Ok(Self {
+            position: SharedMlp::new(&[3, dim, dim], false, vb.pp("position"))?,
+            norm1: PlainLayerNorm::new(dim, vb.pp("norm1"))?,
+            qkv: linear(dim, 3 * dim, vb.pp("qkv"))?,
+            out: linear(dim, dim, vb.pp("out"))?,
+            norm2: PlainLayerNorm::new(dim, vb.pp("norm2"))?,
+            ffn: SharedMlp::new(&[dim, 2 * dim, dim], false, vb.pp("ffn"))?,
+            heads,
+        })
+    }
+
+    /// Tokens `x` `[T, C]` at coordinates `xyz` `[T, 3]`.
+    pub fn forward(&self, x: &Tensor, xyz: &Tensor) -> Result<Tensor> {
+        let (t, c) = x.dims2()?;
+        let dh = c / self.heads;
+        let x = (x + self.position.forward(xyz)?)?;
+        let qkv = self.qkv.forward(&self.norm1.forward(&x)?)?;
+        let split = |k: usize| -> Result<Tensor> {
+            qkv.narrow(1, k * c, c)?.reshape((t, self.heads, dh))?.transpose(0, 1)?.contiguous()
+        };
+        let (q, k, v) = (split(0)?, split(1)?, split(2)?);
+        let scores = (q.matmul(&k.transpose(1, 2)?)? / (dh as f64).sqrt())?;
+        let weights = candle_nn::ops::softmax(&scores, D::Minus1)?;
+        let attended = weights.matmul(&v)?.transpose(0, 1)?.reshape((t, c))?;
+        let x = (x + self.out.forward(&attended)?)?;
+        &x + self.ffn.forward(&self.norm2.forward(&x)?)?
+    }
+}
+
+/// Attention of each seed to its nearest seeds: queries from the seed, keys and values from
+/// its neighbours with their offsets encoded (the paper's local attention module, between
+/// the cylinder features and the approach features).
+pub struct LocalAttention {
+    q: Linear,
+    k: Linear,
+    v: Linear,
+    position: SharedMlp,
+    out: Linear,
+    norm: PlainLayerNorm,
+}
+
+impl LocalAttention {
+    /// A module of width `dim`.
+    pub fn new(dim: usize, vb: VarBuilder) -> Result<Self> {
+        Ok(Self {
+            q: linear(dim, dim, vb.pp("q"))?,
+            k: linear(dim, dim, vb.pp("k"))?,
+            v: linear(dim, dim, vb.pp("v"))?,
+            position: SharedMlp::new(&[3, dim, dim], false, vb.pp("position"))?,
+            out: linear(dim, dim, vb.pp("out"))?,
+            norm: PlainLayerNorm::new(dim, vb.pp("norm"))?,
+        })
+    }
+
+    /// Features `x` `[S, C]`; `neighbours` `[S * k]` (u32) indices into the seeds; `offsets`
+    /// `[S, k, 3]` the neighbours' positions less the seed's, metres.
+    pub fn forward(&self, x: &Tensor, neighbours: &Tensor, offsets: &Tensor) -> Result<Tensor> {
+        let (s, c) = x.dims2()?;
+        let k = neighbours.dim(0)? / s;
+        let h = self.norm.forward(x)?;
+        let q = self.q.forward(&h)?.reshape((s, 1, c))?;
+        let gathered = h.index_select(neighbours, 0)?;
+        let pos = self.position.forward(&(offsets * 10.0)?)?;
+        let keys = (self.k.forward(&gathered)?.reshape((s, k, c))? + &pos)?;
+        let values = (self.v.forward(&gathered)?.reshape((s, k, c))? + pos)?;
+        let scores = (q.broadcast_mul(&keys)?.sum(D::Minus1)? / (c as f64).sqrt())?;
+        let weights = candle_nn::ops::softmax(&scores, D::Minus1)?.unsqueeze(2)?;
+        let attended = values.broadcast_mul(&weights)?.sum(1)?;
+        x + self.out.forward(&attended)?
+    }
+}
+
+/// Sets every variable of `varmap` from `seed` (candle's CPU generator cannot be seeded):
+/// matrices Kaiming-uniform over their input width, `gamma`s 1, other vectors 0. Variables
+/// are visited in name order, so the result depends only on the seed and the model.
+pub fn seeded_init(varmap: &candle_nn::VarMap, seed: u64) -> Result<()> {
+    use rand::{RngExt, SeedableRng};
+    let data = varmap.data().lock().expect("the var map's lock");
+    let mut names: Vec<&String> = data.keys().collect();
+    names.sort();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    for name in names {
+        let var = &data[name];
+        let shape = var.shape().clone();
+        let dims = shape.dims();
+        let values: Vec<f32> = if dims.len() == 2 {
+            let bound = (6.0 / dims[1] as f32).sqrt();
+            (0..shape.elem_count()).map(|_| rng.random_range(-bound..bound)).collect()
+        } else if name.ends_with("gamma") {
+            vec![1.0; shape.elem_count()]
+        } else {
+            vec![0.0; shape.elem_count()]
+        };
+        var.set(&Tensor::from_vec(values, shape, var.device())?)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,171 @@
+//! Tests of the learned detector with the tiny config on a synthetic view (a table and a box
+//! whose labels say: pinch it from above across its 4 cm side): output shapes, a few training
+//! steps lower the loss, saved and loaded weights give identical outputs, a checkpoint
+//! resumes exactly.
+
+use std::sync::Arc;
+
+use super::config::GraspNetConfig;
+use super::data::{NO_OBJECT, TrainView, ViewObject, make_sample};
+use super::loss::LossWeights;
+use super::model::GraspModel;
+use super::targets::{GraspTable, TableGrasp};
+use super::train::{RunBudget, TrainSettings, sample_loss, train};
+use crate::math::{Pose3, Quat, Vec3};
+use crate::perception::grasp::labels::closing_direction;
+use crate::rng::{Stream, trial_rng};
+
+/// A 0.3 m square of table every 1 cm and the top and sides of a 6 x 4 x 8 cm box at
+/// (0.05, 0, 0), with labels on its top.
+fn synthetic_view() -> TrainView {
+    let mut points = Vec::new();
+    let mut object = Vec::new();
+    for i in 0..30 {
+        for j in 0..30 {
+            let p = Vec3::new(-0.15 + 0.01 * i as f32, -0.15 + 0.01 * j as f32, 0.0);
+            if (p.x - 0.05).abs() > 0.03 || p.y.abs() > 0.02 {
+                points.push(p);
+                object.push(NO_OBJECT);
+            }
+        }
+    }
+    let centre = Vec3::new(0.05, 0.0, 0.0);
+    let mut top = Vec::new();
+    for i in 0..=12 {
+        for j in 0..=8 {
+            let local = Vec3::new(-0.03 + 0.005 * i as f32, -0.02 + 0.005 * j as f32, 0.08);
+            top.push(local);
+            points.push(centre + local);
+            object.push(0);
+        }
+    }
+    for k in 0..16 {
+        for i in 0..=12 {
+            for side in [-0.02f32, 0.02] {
+                points.push(centre + Vec3::new(-0.03 + 0.005 * i as f32, side, 0.005 * k as f32));
+                object.push(0);
+            }
+        }
+    }
+    let approach = Vec3::new(0.0, 0.0, -1.0);
+    let grasps = top
+        .iter()
+        .map(|_| {
+            (0..12)
+                .map(|k| {
+                    let closing = closing_direction(approach, k, 12);
+                    // Across the 4 cm side (closing along y) holds best.
+                    let score = closing.y.abs().powi(4);
+                    TableGrasp { approach, closing, depth: 1, score, width_m: 0.04, tolerance_m: 0.01 * score }
+                })
+                .filter(|g| g.score > 0.05)
+                .collect()
+        })
+        .collect();
+    let table = Arc::new(GraspTable { points: top, grasps });
+    let objects = Arc::new(vec![ViewObject { world_from_object: Pose3::from_parts(centre, Quat::IDENTITY), table }]);
+    TrainView { points, object, objects }
+}
+
+fn tiny() -> GraspNetConfig {
+    GraspNetConfig { points: 512, ..GraspNetConfig::tiny() }
+}
+
+#[test]
+fn tiny_model_outputs_have_the_documented_shapes() {
+    let cfg = tiny();
+    cfg.validate().unwrap();
+    let (model, _) = GraspModel::fresh(&cfg, 1).unwrap();
+    let view = synthetic_view();
+    let sample = make_sample(&view, &cfg, &model.views, &mut trial_rng(1, 0, Stream::Dataset));
+    assert_eq!(sample.points.len(), cfg.points);
+    assert_eq!(sample.seeds.len(), cfg.seeds);
+    assert!(sample.targets.iter().any(|t| t.graspable));
+    let enc = model.encode(&sample.points).unwrap();
+    assert_eq!(enc.features.dims(), &[cfg.points, cfg.width]);
+    assert_eq!(enc.foreground_logit.dims(), &[cfg.points]);
+    assert_eq!(enc.centre_offset_m.dims(), &[cfg.points, 3]);
+    let heads = model.forward_seeds(&sample.points, &enc, &sample.seeds, None).unwrap();
+    let (s, d, a) = (cfg.seeds, cfg.depths_m.len(), cfg.angles);
+    assert_eq!(heads.graspable_logit.dims(), &[s]);
+    assert_eq!(heads.view_scores.dims(), &[s, cfg.views]);
+    for t in [&heads.scores, &heads.angle_logits, &heads.widths_m, &heads.tolerances_m] {
+        assert_eq!(t.dims(), &[s, d, a]);
+    }
+    // The ablation has no local attention and one cylinder, so fewer parameters.
+    let (_, full) = GraspModel::fresh(&cfg, 1).unwrap();
+    let (_, ablated) = GraspModel::fresh(&GraspNetConfig { ablation: true, ..cfg }, 1).unwrap();
+    assert!(GraspModel::parameter_count(&ablated) < GraspModel::parameter_count(&full));
+}
+
+#[test]
+fn a_few_training_steps_lower_the_loss() {
+    let cfg = tiny();
+    let view = synthetic_view();
+    let views = vec![view];
+    let measure = |model: &GraspModel| -> f32 {
+        // The same samples before and after.
+        (0..3)
+            .map(|k| {
+                let mut rng = trial_rng(99, k, Stream::Dataset);
+                sample_loss(model, &views[0], &mut rng, &LossWeights::default()).unwrap().1.total
+            })
+            .sum::<f32>()
+            / 3.0
+    };
+    let (fresh, _) = GraspModel::fresh(&cfg, 5).unwrap();
+    let before = measure(&fresh);
+    let dir = tempfile::tempdir().unwrap();
+    let settings = TrainSettings { steps: 40, batch: 1, lr: 3e-3, seed: 5, checkpoint_every: 20 };
+    let (trained, _, state) = train(&cfg, &settings, &views, dir.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    assert_eq!(state.step, 40);
+    let after = measure(&trained);
+    assert!(after < 0.8 * before, "loss {before} -> {after}");
+    let curve = std::fs::read_to_string(dir.path().join("loss.csv")).unwrap();
+    assert_eq!(curve.lines().count(), 41, "a header and a row per step");
+}
+
+#[test]
+fn saved_and_loaded_weights_give_identical_outputs() {
+    let cfg = tiny();
+    let (model, varmap) = GraspModel::fresh(&cfg, 3).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("w.safetensors");
+    varmap.save(&path).unwrap();
+    let (loaded, _) = GraspModel::load(&cfg, &path).unwrap();
+    let view = synthetic_view();
+    let sample = make_sample(&view, &cfg, &model.views, &mut trial_rng(3, 0, Stream::Dataset));
+    let out = |m: &GraspModel| {
+        let enc = m.encode(&sample.points).unwrap();
+        let h = m.forward_seeds(&sample.points, &enc, &sample.seeds, None).unwrap();
+        (enc.foreground_logit.to_vec1::<f32>().unwrap(), h.scores.flatten_all().unwrap().to_vec1::<f32>().unwrap())
+    };
+    assert_eq!(out(&model), out(&loaded));
+    // The same seed gives the same fresh weights; another seed others.
+    let (again, _) = GraspModel::fresh(&cfg, 3).unwrap();
+    assert_eq!(out(&model), out(&again));
+    let (other, _) = GraspModel::fresh(&cfg, 4).unwrap();
+    assert_ne!(out(&model), out(&other));
+}
+
+#[test]
+fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
+    let cfg = tiny();
+    let views = vec![synthetic_view()];
+    let settings = TrainSettings { steps: 6, batch: 1, lr: 1e-3, seed: 8, checkpoint_every: 3 };
+    let whole = tempfile::tempdir().unwrap();
+    let (_, a, _) = train(&cfg, &settings, &views, whole.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    let split = tempfile::tempdir().unwrap();
+    let first = RunBudget { steps: Some(3), ..Default::default() };
+    let (_, _, state) = train(&cfg, &settings, &views, split.path(), first, &mut |_, _| {}).unwrap();
+    assert_eq!(state.step, 3);
+    let (_, b, state) = train(&cfg, &settings, &views, split.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    assert_eq!(state.step, 6);
+    let get = |m: &candle_nn::VarMap| {
+        let data = m.data().lock().unwrap();
+        let mut names: Vec<_> = data.keys().cloned().collect();
+        names.sort();
+        names.iter().map(|n| data[n].as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect::<Vec<_>>()
+    };
+    assert_eq!(get(&a), get(&b));
+}

@@ -1,0 +1,229 @@
+//! Training targets of the learned detector from the force-closure labels, as GraspNet-baseline
+//! builds them: a seed takes the label grasps of the nearest label point of its object; their
+//! approaches, turned by the object's pose, go to the nearest model view, their closing
+//! directions to the nearest in-plane angle of that view. Per view the best score is the view
+//! target; at the best view each (depth, angle) cell holds its score, width and tolerance.
+//!
+//! Scores: `(1.3 - mu) / 1.1`, 1.0 at mu = 0.2 down to 0.09 at mu = 1.2, 0 for no label
+//! grasp. Tolerance (ToleranceNet's target, the paper's T_ij): how far the grasp point can move
+//! over the label points with the same cell still holding at that coefficient or better,
+//! metres, up to [`MAX_TOLERANCE_M`].
+
+use crate::math::{Quat, Vec3};
+use crate::perception::grasp::labels::{ObjectLabels, closing_direction};
+
+/// The largest tolerance a label grasp is given, metres.
+pub const MAX_TOLERANCE_M: f32 = 0.02;
+/// A seed farther than this from every label point of its object takes no grasps, metres.
+pub const MAX_LABEL_DISTANCE_M: f32 = 0.012;
+
+/// The score of a friction coefficient.
+pub fn friction_score(mu: f32) -> f32 {
+    ((1.3 - mu) / 1.1).clamp(0.0, 1.0)
+}
+
+/// One label grasp, in the object's frame.
+#[derive(Clone, Copy, Debug)]
+pub struct TableGrasp {
+    /// Approach.
+    pub approach: Vec3,
+    /// Closing direction.
+    pub closing: Vec3,
+    /// Depth index.
+    pub depth: u8,
+    /// Score ([`friction_score`]).
+    pub score: f32,
+    /// Width, metres.
+    pub width_m: f32,
+    /// Tolerance, metres.
+    pub tolerance_m: f32,
+}
+
+/// An object's labels by grasp point.
+pub struct GraspTable {
+    /// The label points, object frame.
+    pub points: Vec<Vec3>,
+    /// The grasps of each point.
+    pub grasps: Vec<Vec<TableGrasp>>,
+}
+
+impl GraspTable {
+    /// Groups labels by point and computes each grasp's tolerance.
+    pub fn new(labels: &ObjectLabels) -> Self {
+        let angles = labels.params.angles;
+        let n = labels.points.len();
+        // Each point's grasps keyed by cell (sorted), with the friction code.
+        let mut cells: Vec<Vec<(u32, u8)>> = vec![Vec::new(); n];
+        let cell = |view: u16, angle: u8, depth: u8| (view as u32 * angles as u32 + angle as u32) * 8 + depth as u32;
+        for g in &labels.grasps {
+            cells[g.point as usize].push((cell(g.view, g.angle, g.depth), g.mu_code));
+        }
+        for c in &mut cells {
+            c.sort_unstable();
+        }
+        // Neighbours of each point within the largest tolerance, nearest first.
+        let neighbours: Vec<Vec<(f32, usize)>> = (0..n)
+            .map(|i| {
+                let mut near: Vec<(f32, usize)> = (0..n)
+                    .filter(|&j| j != i)
+                    .map(|j| ((labels.points[j] - labels.points[i]).length(), j))
+                    .filter(|(d, _)| *d <= MAX_TOLERANCE_M)
+                    .collect();
+                near.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                near
+            })
+            .collect();
+        let mut grasps: Vec<Vec<TableGrasp>> = vec![Vec::new(); n];
+        for g in &labels.grasps {
+            let p = g.point as usize;
+            let key = cell(g.view, g.angle, g.depth);
+            let tolerance_m = neighbours[p]
+                .iter()
+                .find(|(_, j)| match cells[*j].binary_search_by_key(&key, |c| c.0) {
+                    Ok(k) => cells[*j][k].1 > g.mu_code,
+                    Err(_) => true,
+                })
+                .map_or(MAX_TOLERANCE_M, |(d, _)| *d);
+            let a = labels.views[g.view as usize];
+            grasps[p].push(TableGrasp {
+                approach: a,
+                closing: closing_direction(a, g.angle as usize, angles),
+                depth: g.depth,
+                score: friction_score(labels.friction(g)),
+                width_m: g.width_m,
+                tolerance_m,
+            });
+        }
+        Self { points: labels.points.clone(), grasps }
+    }
+
+    /// The index of the label point nearest `p` (object frame) within
+    /// [`MAX_LABEL_DISTANCE_M`].
+    pub fn nearest_point(&self, p: Vec3) -> Option<usize> {
+        let mut best = (MAX_LABEL_DISTANCE_M * MAX_LABEL_DISTANCE_M, None);
+        for (i, q) in self.points.iter().enumerate() {
+            let d = (*q - p).length_squared();
+            if d <= best.0 {
+                best = (d, Some(i));
+            }
+        }
+        best.1
+    }
+}
+
+/// A seed's targets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeedTargets {
+    /// Whether it has any label grasp.
+    pub graspable: bool,
+    /// Best score per view `[V]`.
+    pub view_scores: Vec<f32>,
+    /// The best view.
+    pub best_view: usize,
+    /// At the best view, per `[depth][angle]`: score, width and tolerance (0 where none).
+    pub scores: Vec<f32>,
+    /// See `scores`.
+    pub widths_m: Vec<f32>,
+    /// See `scores`.
+    pub tolerances_m: Vec<f32>,
+}
+
+impl SeedTargets {
+    /// The targets of a seed on no object (or with no label point near).
+    pub fn none(views: usize, depths: usize, angles: usize) -> Self {
+        Self {
+            graspable: false,
+            view_scores: vec![0.0; views],
+            best_view: 0,
+            scores: vec![0.0; depths * angles],
+            widths_m: vec![0.0; depths * angles],
+            tolerances_m: vec![0.0; depths * angles],
+        }
+    }
+}
+
+/// The nearest of `views` to `dir` (largest dot product, first on ties).
+pub fn nearest_view(views: &[Vec3], dir: Vec3) -> usize {
+    let mut best = (f32::MIN, 0);
+    for (i, v) in views.iter().enumerate() {
+        let d = v.dot(dir);
+        if d > best.0 {
+            best = (d, i);
+        }
+    }
+    best.1
+}
+
+/// The in-plane angle index of `closing` about the model view `view` (of `angles` in [0, pi)).
+pub fn angle_index(view: Vec3, closing: Vec3, angles: usize) -> usize {
+    let (e1, e2) = view.any_orthonormal_pair();
+    let mut t = closing.dot(e2).atan2(closing.dot(e1));
+    if t < 0.0 {
+        t += std::f32::consts::PI;
+    }
+    let step = std::f32::consts::PI / angles as f32;
+    ((t / step).round() as usize) % angles
+}
+
+/// The targets of a seed at `seed_object` (the seed in its object's frame) on an object turned
+/// by `world_from_object` (rotation), with the model's `views`, `angles` and depth count.
+pub fn seed_targets(
+    table: &GraspTable,
+    seed_object: Vec3,
+    world_from_object: Quat,
+    views: &[Vec3],
+    angles: usize,
+    depths: usize,
+) -> SeedTargets {
+    let mut t = SeedTargets::none(views.len(), depths, angles);
+    let Some(p) = table.nearest_point(seed_object) else { return t };
+    let grasps = &table.grasps[p];
+    if grasps.is_empty() {
+        return t;
+    }
+    t.graspable = true;
+    // Each grasp's model view and cell.
+    let placed: Vec<(usize, usize, &TableGrasp)> = grasps
+        .iter()
+        .filter(|g| (g.depth as usize) < depths)
+        .map(|g| {
+            let a = world_from_object * g.approach;
+            let v = nearest_view(views, a);
+            let cell = g.depth as usize * angles + angle_index(views[v], world_from_object * g.closing, angles);
+            (v, cell, g)
+        })
+        .collect();
+    for &(v, _, g) in &placed {
+        t.view_scores[v] = t.view_scores[v].max(g.score);
+    }
+    t.best_view = t.view_scores.iter().enumerate().fold((0, f32::MIN), |b, (i, &s)| if s > b.1 { (i, s) } else { b }).0;
+    for &(v, cell, g) in &placed {
+        if v == t.best_view && g.score > t.scores[cell] {
+            t.scores[cell] = g.score;
+            t.widths_m[cell] = g.width_m;
+            t.tolerances_m[cell] = g.tolerance_m;
+        }
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::perception::grasp::labels::fibonacci_sphere;
+
+    #[test]
+    fn angles_and_views_invert_the_label_convention() {
+        let views = fibonacci_sphere(60);
+        for (v, &a) in views.iter().enumerate().step_by(7) {
+            assert_eq!(nearest_view(&views, a), v);
+            for k in 0..12 {
+                assert_eq!(angle_index(a, closing_direction(a, k, 12), 12), k);
+                // The fingers swapped: the same grasp.
+                assert_eq!(angle_index(a, -closing_direction(a, k, 12), 12), k);
+            }
+        }
+        assert!((friction_score(0.2) - 1.0).abs() < 1e-6);
+        assert!(friction_score(1.2) > 0.0 && friction_score(1.2) < 0.1);
+    }
+}

@@ -1,0 +1,235 @@
+//! Training the learned detector: seeded steps over the training views (each step draws its
+//! views and points from the seed and the step number alone), Adam, a loss curve in CSV, and a
+//! checkpoint (weights, Adam's moments, the step) that a later run resumes from exactly.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use candle_core::Tensor;
+use candle_nn::VarMap;
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use super::adam::{Adam, AdamSettings};
+use super::config::GraspNetConfig;
+use super::data::{TrainView, make_sample};
+use super::loss::{LossTerms, LossWeights, grasp_loss, segmentation_loss, zero};
+use super::model::GraspModel;
+use crate::rng::{Stream, trial_rng};
+
+/// How to train.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainSettings {
+    /// Steps in all (a resumed run counts the earlier ones).
+    pub steps: usize,
+    /// Views per step.
+    pub batch: usize,
+    /// Peak learning rate (cosine decay to a tenth over `steps`).
+    pub lr: f64,
+    /// The seed of the initial weights and of every step's draws.
+    pub seed: u64,
+    /// Steps between checkpoints.
+    pub checkpoint_every: usize,
+}
+
+/// The state a checkpoint records.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// Steps done.
+    pub step: usize,
+    /// The model's sizes.
+    pub config: GraspNetConfig,
+    /// The settings.
+    pub settings: TrainSettings,
+    /// Training wall time so far, seconds.
+    pub wall_s: f64,
+}
+
+/// The files of a training folder.
+pub struct WorkFiles {
+    /// The folder.
+    pub dir: PathBuf,
+}
+
+impl WorkFiles {
+    /// Weights of the last checkpoint.
+    pub fn weights(&self) -> PathBuf {
+        self.dir.join("checkpoint.safetensors")
+    }
+    /// Adam's moments of the last checkpoint.
+    pub fn moments(&self) -> PathBuf {
+        self.dir.join("adam.safetensors")
+    }
+    /// The state of the last checkpoint.
+    pub fn state(&self) -> PathBuf {
+        self.dir.join("state.json")
+    }
+    /// The loss curve.
+    pub fn losses(&self) -> PathBuf {
+        self.dir.join("loss.csv")
+    }
+}
+
+/// The learning rate at `step` of `steps`: cosine from `lr` to `lr / 10`.
+pub fn learning_rate(lr: f64, step: usize, steps: usize) -> f64 {
+    let t = step as f64 / steps.max(1) as f64;
+    lr * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * t.min(1.0)).cos()))
+}
+
+/// The loss of one view's sample on `model`.
+pub fn sample_loss(
+    model: &GraspModel,
+    view: &TrainView,
+    rng: &mut crate::rng::TrialRng,
+    w: &LossWeights,
+) -> candle_core::Result<(Tensor, LossTerms)> {
+    let sample = make_sample(view, &model.cfg, &model.views, rng);
+    let encoded = model.encode(&sample.points)?;
+    let seg =
+        segmentation_loss(&encoded.foreground_logit, &encoded.centre_offset_m, &sample.foreground, &sample.offsets_m)?;
+    let views: Vec<usize> = sample.targets.iter().map(|t| t.best_view).collect();
+    let heads = model.forward_seeds(&sample.points, &encoded, &sample.seeds, Some(&views))?;
+    let (grasp, [approach, rotation, tolerance]) = grasp_loss(&heads, &sample.targets, w)?;
+    let total = ((seg.clone() * w.segmentation)? + grasp)?;
+    let terms = LossTerms {
+        total: total.to_scalar::<f32>()?,
+        segmentation: seg.to_scalar::<f32>()?,
+        approach,
+        rotation,
+        tolerance,
+    };
+    Ok((total, terms))
+}
+
+/// One optimisation step over `batch` views drawn for `step`.
+pub fn train_step(
+    model: &GraspModel,
+    adam: &mut Adam,
+    views: &[TrainView],
+    settings: &TrainSettings,
+    step: usize,
+) -> anyhow::Result<LossTerms> {
+    let mut rng = trial_rng(settings.seed, step as u64, Stream::Dataset);
+    let w = LossWeights::default();
+    let mut total = zero(model.device())?;
+    let mut terms = LossTerms::default();
+    for _ in 0..settings.batch {
+        let v = &views[rng.random_range(0..views.len())];
+        let (loss, t) = sample_loss(model, v, &mut rng, &w)?;
+        total = (total + loss)?;
+        terms += t;
+    }
+    let total = (total / settings.batch as f64)?;
+    let grads = total.backward()?;
+    adam.settings.lr = learning_rate(settings.lr, step, settings.steps);
+    adam.step(&grads)?;
+    Ok(terms.scaled(settings.batch as f32))
+}
+
+/// How much of the training one run may do (the rest is left to a resumed run).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunBudget {
+    /// Seconds of this run (none: no limit).
+    pub seconds: Option<f64>,
+    /// Steps of this run (none: no limit).
+    pub steps: Option<usize>,
+}
+
+/// Trains into `work` (resuming its checkpoint when there is one) until `settings.steps` or
+/// the budget of this run; returns the final state. `progress` hears of every step.
+pub fn train(
+    cfg: &GraspNetConfig,
+    settings: &TrainSettings,
+    views: &[TrainView],
+    work: &Path,
+    budget: RunBudget,
+    progress: &mut dyn FnMut(usize, &LossTerms),
+) -> anyhow::Result<(GraspModel, VarMap, TrainState)> {
+    anyhow::ensure!(!views.is_empty(), "no training views");
+    std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
+    let files = WorkFiles { dir: work.to_path_buf() };
+    let (model, mut varmap) = GraspModel::fresh(cfg, settings.seed)?;
+    let mut adam = Adam::new(&varmap, AdamSettings { lr: settings.lr, ..Default::default() })?;
+    let mut state = TrainState { step: 0, config: cfg.clone(), settings: settings.clone(), wall_s: 0.0 };
+    if files.state().exists() {
+        let text = std::fs::read_to_string(files.state())?;
+        let saved: TrainState = serde_json::from_str(&text)
+            .with_context(|| format!("{}: not a training state", files.state().display()))?;
+        anyhow::ensure!(
+            saved.config == *cfg,
+            "{}: the checkpoint's model config differs from this run's (use another --work folder)",
+            files.state().display()
+        );
+        varmap.load(files.weights()).with_context(|| format!("loading {}", files.weights().display()))?;
+        adam.load(&files.moments(), saved.step)?;
+        state.step = saved.step;
+        state.wall_s = saved.wall_s;
+        truncate_curve(&files.losses(), saved.step)?;
+    }
+    let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(files.losses())?;
+    if curve.metadata()?.len() == 0 {
+        writeln!(curve, "step,total,segmentation,approach,rotation,tolerance,lr,wall_s")?;
+    }
+    let start = Instant::now();
+    let (wall0, step0) = (state.wall_s, state.step);
+    while state.step < settings.steps {
+        if budget.seconds.is_some_and(|b| start.elapsed().as_secs_f64() >= b)
+            || budget.steps.is_some_and(|n| state.step - step0 >= n)
+        {
+            break;
+        }
+        let terms = train_step(&model, &mut adam, views, settings, state.step)?;
+        state.step += 1;
+        state.wall_s = wall0 + start.elapsed().as_secs_f64();
+        writeln!(
+            curve,
+            "{},{:.5},{:.5},{:.5},{:.5},{:.5},{:.6},{:.1}",
+            state.step,
+            terms.total,
+            terms.segmentation,
+            terms.approach,
+            terms.rotation,
+            terms.tolerance,
+            adam.settings.lr,
+            state.wall_s
+        )?;
+        progress(state.step, &terms);
+        if state.step.is_multiple_of(settings.checkpoint_every.max(1)) || state.step == settings.steps {
+            checkpoint(&files, &varmap, &adam, &state)?;
+        }
+    }
+    checkpoint(&files, &varmap, &adam, &state)?;
+    Ok((model, varmap, state))
+}
+
+/// Writes the checkpoint, each file whole before it replaces the last (a killed run leaves the
+/// previous checkpoint).
+fn checkpoint(files: &WorkFiles, varmap: &VarMap, adam: &Adam, state: &TrainState) -> anyhow::Result<()> {
+    let tmp = |p: PathBuf| p.with_extension("tmp");
+    varmap.save(tmp(files.weights()))?;
+    adam.save(&tmp(files.moments()))?;
+    std::fs::write(tmp(files.state()), serde_json::to_string_pretty(state)? + "\n")?;
+    // The state last: it names the step the other two belong to.
+    std::fs::rename(tmp(files.weights()), files.weights())?;
+    std::fs::rename(tmp(files.moments()), files.moments())?;
+    std::fs::rename(tmp(files.state()), files.state())?;
+    Ok(())
+}
+
+/// Drops the loss curve's rows after `step` (a run killed after its last checkpoint wrote
+/// rows the resumed run writes again).
+fn truncate_curve(path: &Path, step: usize) -> anyhow::Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let kept: Vec<&str> = text
+        .lines()
+        .enumerate()
+        .filter(|(i, l)| {
+            *i == 0 || l.split(',').next().and_then(|s| s.parse::<usize>().ok()).is_some_and(|s| s <= step)
+        })
+        .map(|(_, l)| l)
+        .collect();
+    std::fs::write(path, kept.join("\n") + "\n")?;
+    Ok(())
+}
