@@ -1,6 +1,7 @@
-//! The analytic grasp detector's speed on paper-table4 observations: from the whole frame's
-//! cloud (640x480, about 300k points) and from a 20k-point cloud around the target, with the
-//! free-space test and, as the baseline timed in the same run, without it.
+//! The grasp detectors' speed on paper-table4 observations: the analytic detector from the
+//! whole frame's cloud (640x480, about 300k points) and from a 20k-point cloud around the
+//! target, with the free-space test and, as the baseline timed in the same run, without it;
+//! and the learned detector (when a model is given) on the whole frame's cloud.
 
 use super::render::paper_view;
 use super::row::BenchRow;
@@ -8,6 +9,7 @@ use crate::harness::Harness;
 use crate::math::Vec3;
 use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, analytic_grasps};
 use crate::perception::grasp::free_space::DepthView;
+use crate::perception::grasp::learned::detector::LearnedDetector;
 use crate::rng::{Stream, trial_rng};
 use crate::scene::scene::ID_OBJECT_FIRST;
 use crate::sensor::{Camera, PointCloud, RayGrid, Renderer};
@@ -61,7 +63,12 @@ fn nearest_to_target(cloud: &PointCloud, mask: &[bool], count: usize) -> PointCl
 /// Rows for the trials `trials` (one observation each): every run times each observation
 /// with the free-space test and without it, alternately, so that the load of a shared machine
 /// falls on both alike.
-pub fn analytic_suite(harness: &Harness, trials: &[usize], runs: usize) -> Vec<BenchRow> {
+pub fn analytic_suite(
+    harness: &Harness,
+    trials: &[usize],
+    runs: usize,
+    learned: Option<&LearnedDetector>,
+) -> Vec<BenchRow> {
     let s = &harness.scenario.scenario;
     let observations: Vec<[Observation; 2]> = trials
         .iter()
@@ -114,10 +121,34 @@ pub fn analytic_suite(harness: &Harness, trials: &[usize], runs: usize) -> Vec<B
     };
     let full = format!("analytic grasps, paper-table4 observation ({}k-point cloud)", full_points / 1000);
     let crop = format!("analytic grasps, the {}k points nearest the target", CROPPED_POINTS / 1000);
-    vec![
+    let mut rows = vec![
         row(full.clone(), true, full_on),
         row(format!("{full}, baseline: no free-space test"), true, full_off),
         row(crop.clone(), false, crop_on),
         row(format!("{crop}, baseline: no free-space test"), false, crop_off),
-    ]
+    ];
+    if let Some(detector) = learned {
+        // The model alone (its own workspace crop and draw), as the paper times its model.
+        let mut ms = Vec::new();
+        for (k, obs) in observations.iter().enumerate() {
+            let o = &obs[0];
+            let run = || {
+                let mut rng = trial_rng(harness.seed, trials[k] as u64, Stream::Perception);
+                let t = std::time::Instant::now();
+                std::hint::black_box(detector.detect(&o.cloud, &mut rng).map(|d| d.grasps.len()).unwrap_or(0));
+                t.elapsed().as_secs_f64() * 1e3
+            };
+            run();
+            for _ in 0..runs {
+                ms.push(run());
+            }
+        }
+        let name = format!(
+            "learned detector, paper-table4 observation ({}k points -> {} model points)",
+            full_points / 1000,
+            detector.model.cfg.points
+        );
+        rows.push(row(name, true, ms));
+    }
+    rows
 }

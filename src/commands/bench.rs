@@ -9,6 +9,7 @@ use crate::bench::render::{peer_figure, render_suite};
 use crate::bench::{BenchRow, markdown_table};
 use crate::cli::{BenchArgs, BenchTarget};
 use crate::harness::Harness;
+use crate::perception::grasp::learned::detector::{DEFAULT_MODEL_DIR, LearnedDetector, model_files};
 use crate::robot::Robot;
 
 /// The peers' medians on this kind of machine (2 cores, no GPU), ms: pybullet, MuJoCo.
@@ -49,8 +50,16 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         }
         BenchTarget::Grasp => {
             let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
+            // The learned detector too, when a model is there.
+            let dir = Path::new(DEFAULT_MODEL_DIR);
+            let learned = if model_files(dir).0.exists() {
+                Some(LearnedDetector::load(dir, harness.gripper.tcp_to_fingertip_m)?)
+            } else {
+                eprintln!("no model in {}: the learned detector is not timed", dir.display());
+                None
+            };
             // One trial of each group.
-            analytic_suite(&harness, &[0, 20, 40, 60, 80, 100], args.runs.div_ceil(6).max(1))
+            analytic_suite(&harness, &[0, 20, 40, 60, 80, 100], args.runs.div_ceil(6).max(1), learned.as_ref())
         }
     };
     if args.json {

@@ -359,3 +359,57 @@ fn the_smoke_run_passes_the_gate_against_its_committed_baseline() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
 }
+
+#[test]
+fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one() {
+    use graspbench::perception::grasp::learned::config::GraspNetConfig;
+    use graspbench::perception::grasp::learned::model::GraspModel;
+    let tmp = tempfile::tempdir().unwrap();
+    let missing = tmp.path().join("no-model");
+    expect_input_error(
+        &[
+            "run",
+            "scenarios/smoke.toml",
+            "--grounding",
+            "oracle",
+            "--grasps",
+            "learned",
+            "--no-trace",
+            "--trials",
+            "1",
+            "--grasp-model",
+            missing.to_str().unwrap(),
+            "--out",
+            tmp.path().join("a").to_str().unwrap(),
+        ],
+        "no-model/config.json",
+        "train grasp",
+    );
+    // An untrained tiny model: the wiring runs whatever the grasps are worth.
+    let model = tmp.path().join("model");
+    std::fs::create_dir_all(&model).unwrap();
+    let cfg = GraspNetConfig { points: 2048, sa1_centres: 256, sa2_centres: 64, seeds: 64, ..GraspNetConfig::tiny() };
+    let (_, varmap) = GraspModel::fresh(&cfg, 1).unwrap();
+    varmap.save(model.join("model.safetensors")).unwrap();
+    std::fs::write(model.join("config.json"), serde_json::to_string(&cfg).unwrap()).unwrap();
+    let out = tmp.path().join("b");
+    let o = graspbench(&[
+        "run",
+        "scenarios/smoke.toml",
+        "--grounding",
+        "oracle",
+        "--grasps",
+        "learned",
+        "--no-trace",
+        "--trials",
+        "2",
+        "--grasp-model",
+        model.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let recs = records(&out);
+    assert_eq!(recs.len(), 2);
+    assert!(recs.iter().all(|r| r.failure != Some(graspbench::judge::FailureKind::Error)), "{recs:?}");
+}

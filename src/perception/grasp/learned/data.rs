@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use super::config::GraspNetConfig;
 use super::model::centre_cloud;
 use super::seeds::balanced_seeds;
-use super::targets::{GraspTable, SeedTargets, seed_targets};
+use super::targets::{GraspTable, SeedTargets, seed_targets, view_map};
 use crate::math::{Pose3, Vec3};
 use crate::perception::grasp::eval::scenes::SceneSettings;
 use crate::perception::grasp::eval::split_eval::{SplitData, render_view};
@@ -203,6 +203,8 @@ pub fn make_sample(view: &TrainView, cfg: &GraspNetConfig, model_views: &[Vec3],
     }
     groups.retain(|g| !g.is_empty());
     let seeds = balanced_seeds(&points, &groups, cfg.seeds);
+    let maps: Vec<Vec<usize>> =
+        view.objects.iter().map(|o| view_map(&o.table, o.world_from_object.rotation, model_views)).collect();
     let targets = seeds
         .iter()
         .map(|&s| {
@@ -212,7 +214,8 @@ pub fn make_sample(view: &TrainView, cfg: &GraspNetConfig, model_views: &[Vec3],
             }
             let obj = &view.objects[o as usize];
             let local = obj.world_from_object.inverse().transform_point(world[s as usize]);
-            seed_targets(&obj.table, local, obj.world_from_object.rotation, model_views, cfg.angles, cfg.depths_m.len())
+            let (rotation, map) = (obj.world_from_object.rotation, &maps[o as usize]);
+            seed_targets(&obj.table, local, rotation, model_views, map, cfg.angles, cfg.depths_m.len())
         })
         .collect();
     Sample { points, mean, foreground, offsets_m, seeds, targets }

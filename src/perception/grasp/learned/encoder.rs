@@ -119,11 +119,12 @@ impl Encoder {
         // Multi-scale fusion: coarse to the first centres, then to every point.
         let up1 = interpolate(&centres2, &f2, &centres1)?;
         let f1 = self.fuse1.forward(&Tensor::cat(&[f1, up1], 1)?)?;
-        let up0 = interpolate(&centres1, &f1, points)?;
+        // Segmentation on the first centres; both go back to the points in one interpolation.
+        let seg1 = self.segmentation.forward(&f1)?;
+        let both = interpolate(&centres1, &Tensor::cat(&[&f1, &seg1], 1)?, points)?;
+        let (up0, seg) = (both.narrow(1, 0, cfg.width)?, both.narrow(1, cfg.width, 4)?);
         let xyz0 = (points_tensor(points, device)? * COORD_SCALE)?;
         let features = self.fuse0.forward(&Tensor::cat(&[up0, xyz0], 1)?)?;
-        // Segmentation on the first centres, interpolated back to the points.
-        let seg = interpolate(&centres1, &self.segmentation.forward(&f1)?, points)?;
         Ok(Encoded {
             features,
             foreground_logit: seg.narrow(1, 0, 1)?.squeeze(1)?,

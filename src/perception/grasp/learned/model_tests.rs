@@ -56,13 +56,13 @@ fn synthetic_view() -> TrainView {
                     let closing = closing_direction(approach, k, 12);
                     // Across the 4 cm side (closing along y) holds best.
                     let score = closing.y.abs().powi(4);
-                    TableGrasp { approach, closing, depth: 1, score, width_m: 0.04, tolerance_m: 0.01 * score }
+                    TableGrasp { view: 0, approach, closing, depth: 1, score, width_m: 0.04, tolerance_m: 0.01 * score }
                 })
                 .filter(|g| g.score > 0.05)
                 .collect()
         })
         .collect();
-    let table = Arc::new(GraspTable { points: top, grasps });
+    let table = Arc::new(GraspTable { points: top, views: vec![approach], grasps });
     let objects = Arc::new(vec![ViewObject { world_from_object: Pose3::from_parts(centre, Quat::IDENTITY), table }]);
     TrainView { points, object, objects }
 }

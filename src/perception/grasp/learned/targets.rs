@@ -25,6 +25,8 @@ pub fn friction_score(mu: f32) -> f32 {
 /// One label grasp, in the object's frame.
 #[derive(Clone, Copy, Debug)]
 pub struct TableGrasp {
+    /// Index of its approach in the table's views.
+    pub view: u16,
     /// Approach.
     pub approach: Vec3,
     /// Closing direction.
@@ -43,6 +45,8 @@ pub struct TableGrasp {
 pub struct GraspTable {
     /// The label points, object frame.
     pub points: Vec<Vec3>,
+    /// The label views (approaches), object frame.
+    pub views: Vec<Vec3>,
     /// The grasps of each point.
     pub grasps: Vec<Vec<TableGrasp>>,
 }
@@ -86,6 +90,7 @@ impl GraspTable {
                 .map_or(MAX_TOLERANCE_M, |(d, _)| *d);
             let a = labels.views[g.view as usize];
             grasps[p].push(TableGrasp {
+                view: g.view,
                 approach: a,
                 closing: closing_direction(a, g.angle as usize, angles),
                 depth: g.depth,
@@ -94,7 +99,7 @@ impl GraspTable {
                 tolerance_m,
             });
         }
-        Self { points: labels.points.clone(), grasps }
+        Self { points: labels.points.clone(), views: labels.views.clone(), grasps }
     }
 
     /// The index of the label point nearest `p` (object frame) within
@@ -165,13 +170,20 @@ pub fn angle_index(view: Vec3, closing: Vec3, angles: usize) -> usize {
     ((t / step).round() as usize) % angles
 }
 
+/// For each of the table's views, the nearest model view once turned by `world_from_object`.
+pub fn view_map(table: &GraspTable, world_from_object: Quat, views: &[Vec3]) -> Vec<usize> {
+    table.views.iter().map(|v| nearest_view(views, world_from_object * *v)).collect()
+}
+
 /// The targets of a seed at `seed_object` (the seed in its object's frame) on an object turned
-/// by `world_from_object` (rotation), with the model's `views`, `angles` and depth count.
+/// by `world_from_object` (rotation), with the model's `views` (`map` from [`view_map`]),
+/// `angles` and depth count.
 pub fn seed_targets(
     table: &GraspTable,
     seed_object: Vec3,
     world_from_object: Quat,
     views: &[Vec3],
+    map: &[usize],
     angles: usize,
     depths: usize,
 ) -> SeedTargets {
@@ -187,8 +199,7 @@ pub fn seed_targets(
         .iter()
         .filter(|g| (g.depth as usize) < depths)
         .map(|g| {
-            let a = world_from_object * g.approach;
-            let v = nearest_view(views, a);
+            let v = map[g.view as usize];
             let cell = g.depth as usize * angles + angle_index(views[v], world_from_object * g.closing, angles);
             (v, cell, g)
         })
