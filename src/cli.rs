@@ -181,6 +181,9 @@ pub struct GraspTrainArgs {
     /// Stop this run after so many minutes (a later run resumes).
     #[arg(long)]
     pub minutes: Option<f64>,
+    /// Stop this run after so many steps (a later run resumes; the schedule stays `--steps`').
+    #[arg(long)]
+    pub run_steps: Option<usize>,
     /// Steps between checkpoints.
     #[arg(long, default_value_t = 25)]
     pub checkpoint_every: usize,

@@ -58,7 +58,7 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
         seed: args.seed,
         checkpoint_every: args.checkpoint_every,
     };
-    let budget = RunBudget { seconds: args.minutes.map(|m| m * 60.0), steps: None };
+    let budget = RunBudget { seconds: args.minutes.map(|m| m * 60.0), steps: args.run_steps };
     let t0 = Instant::now();
     let (_, varmap, state) = train(&cfg, &settings, &views, &args.work, budget, &mut |step, terms| {
         if step % 10 == 0 {

@@ -23,7 +23,7 @@ pub struct GraspNetConfig {
     pub width: usize,
     /// Attention heads of the transformer block (default: 4).
     pub heads: usize,
-    /// Seeds the grasp heads see (default: 256; the paper: 1024).
+    /// Seeds the grasp heads see (default: 256; GraspNet-baseline: 1024).
     pub seeds: usize,
     /// Approach views, spread over the sphere (default: 60; GraspNet: 300).
     pub views: usize,
