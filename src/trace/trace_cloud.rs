@@ -17,7 +17,7 @@ pub fn trace_cloud(frame: &Frame, camera: &Camera, stride: usize) -> PointCloud 
         .depth_m
         .iter()
         .enumerate()
-        .map(|(i, &z)| if (i % w) % stride == 0 && (i / w) % stride == 0 { z } else { 0.0 })
+        .map(|(i, &z)| if (i % w).is_multiple_of(stride) && (i / w).is_multiple_of(stride) { z } else { 0.0 })
         .collect();
     let rays = RayGrid::new(&camera.intrinsics);
     let mut cloud = PointCloud::from_depth(&rays, &thinned, &camera.world_from_camera);
