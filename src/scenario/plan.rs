@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::instruction::word_instruction;
+use super::instruction::{Referent, word_instruction};
 use super::spec::{Cycling, LoadedScenario};
 use crate::error::InputError;
 use crate::rng::{Stream, TrialRng, trial_rng, trial_seed};
@@ -74,29 +74,78 @@ pub fn make_plan(
             ));
         }
     }
+    let image_right = image_right_axis(scenario);
     let mut plans = Vec::new();
     for (g, group) in s.trials.groups.iter().enumerate() {
-        let pool = scenario.distractor_pool(group);
-        let combos = combinations(pool.len(), s.trials.distractors);
+        let field = format!("trials.groups[{g}]");
+        let target = objects.get(&group.target).expect("checked above");
+        let target_names = match &group.names {
+            Some(names) => {
+                if let Some(bad) = names.iter().find(|n| !target.names.contains(n)) {
+                    return Err(InputError::new(
+                        &scenario.path,
+                        format!("{field}.names"),
+                        format!("`{bad}` is not one of the target's names {:?}", target.names),
+                    ));
+                }
+                names.clone()
+            }
+            None => target.names.clone(),
+        };
+        let shares_name = |o: &str| objects[o].names.iter().any(|n| target_names.contains(n));
+        let mut pool = scenario.distractor_pool(group);
+        if let Some(twin) = &group.twin {
+            if !shares_name(twin) {
+                return Err(InputError::new(
+                    &scenario.path,
+                    format!("{field}.twin"),
+                    format!("`{twin}` shares none of the target's names {target_names:?}"),
+                ));
+            }
+            pool.retain(|o| !shares_name(o));
+        }
+        let drawn = scenario.drawn_distractors(group);
+        if pool.len() < drawn {
+            return Err(InputError::new(
+                &scenario.path,
+                format!("{field}.distractor_pool"),
+                format!(
+                    "{drawn} distractors besides the twin requested, but only {} share no name with the target",
+                    pool.len()
+                ),
+            ));
+        }
+        let combos = combinations(pool.len(), drawn);
         for k in 0..group.trials {
             let index = plans.len();
-            let distractors: Vec<String> = match s.trials.cycling {
+            let picked: Vec<String> = match s.trials.cycling {
                 Cycling::Combinations => combos[k % combos.len()].iter().map(|&i| pool[i].clone()).collect(),
                 Cycling::Random => {
                     let mut rng = trial_rng(seed, index as u64, Stream::Distractors);
-                    random_subset(&mut rng, pool.len(), s.trials.distractors)
-                        .into_iter()
-                        .map(|i| pool[i].clone())
-                        .collect()
+                    random_subset(&mut rng, pool.len(), drawn).into_iter().map(|i| pool[i].clone()).collect()
                 }
             };
-            let target = objects.get(&group.target).expect("checked above");
-            let mut rng = trial_rng(seed, index as u64, Stream::Instruction);
-            let instruction = word_instruction(&s.instructions, target, &mut rng);
+            let distractors: Vec<String> = group.twin.iter().cloned().chain(picked).collect();
             let mut names = vec![group.target.clone()];
             names.extend(distractors.iter().cloned());
-            let placements = place(scenario, objects, &names, seed, index).map_err(|reason| {
-                InputError::new(&scenario.path, format!("trials.groups[{g}]"), format!("trial {index}: {reason}"))
+            let placements = place(scenario, objects, &names, group.twin.is_some(), image_right, seed, index)
+                .map_err(|reason| InputError::new(&scenario.path, &field, format!("trial {index}: {reason}")))?;
+            let image_x = |p: &ObjectPlacement| p.position_m[0] * image_right[0] + p.position_m[1] * image_right[1];
+            let referent = Referent {
+                names: &target_names,
+                colour_words: &target.colour_words,
+                image_x_m: image_x(&placements[0]),
+            };
+            let others: Vec<Referent> = placements[1..]
+                .iter()
+                .map(|p| {
+                    let o = &objects[&p.object];
+                    Referent { names: &o.names, colour_words: &o.colour_words, image_x_m: image_x(p) }
+                })
+                .collect();
+            let mut rng = trial_rng(seed, index as u64, Stream::Instruction);
+            let instruction = word_instruction(&s.instructions, &referent, &others, &mut rng).map_err(|reason| {
+                InputError::new(&scenario.path, "instructions", format!("trial {index} of {field}: {reason}"))
             })?;
             plans.push(TrialPlan {
                 index,
@@ -113,13 +162,31 @@ pub fn make_plan(
     Ok(plans)
 }
 
+/// The horizontal axis of the eye-in-hand image at the observation pose, in the table's xy
+/// plane: the camera looks down at `observation.look_at_m` with the image's bottom towards the
+/// robot's left, so image right points away from the robot's base (see `Harness::new`).
+pub fn image_right_axis(scenario: &LoadedScenario) -> [f32; 2] {
+    let s = &scenario.scenario;
+    let (base, look) = (s.robot.base_position_m, s.observation.look_at_m);
+    let (dx, dy) = (look[0] - base[0], look[1] - base[1]);
+    let n = (dx * dx + dy * dy).sqrt().max(1e-9);
+    [dx / n, dy / n]
+}
+
 /// Samples drop poses by rejection: uniform in the region shrunk by each footprint, no two
 /// footprints closer than the minimum gap. Restarts the whole scene when one object finds no
 /// place, so that the result does not depend on a lucky order.
+///
+/// With `twin`, `names[1]` is put beside `names[0]` (the target): its footprint
+/// `placement.twin_gap_m` from the target's, to the left or the right of it in the image
+/// (within 20 degrees of `image_right`), so that the two are told apart by side when their
+/// colours do not differ.
 fn place(
     scenario: &LoadedScenario,
     objects: &BTreeMap<String, PlanObject>,
     names: &[String],
+    twin: bool,
+    image_right: [f32; 2],
     seed: u64,
     index: usize,
 ) -> Result<Vec<ObjectPlacement>, String> {
@@ -137,13 +204,38 @@ fn place(
                     p.region_size_m
                 ));
             }
+            let beside = if twin && placed.len() == 1 { Some(placed[0].clone()) } else { None };
             let mut found = None;
             for _ in 0..p.max_tries {
-                let x = p.region_center_m[0] + rng.random_range(-half[0]..=half[0]);
-                let y = p.region_center_m[1] + rng.random_range(-half[1]..=half[1]);
-                let clear = placed.iter().all(|(o, r)| {
+                let (x, y) = match &beside {
+                    None => (
+                        p.region_center_m[0] + rng.random_range(-half[0]..=half[0]),
+                        p.region_center_m[1] + rng.random_range(-half[1]..=half[1]),
+                    ),
+                    Some((target, target_radius)) => {
+                        let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                        let turn = rng.random_range(-20f32..=20.0).to_radians();
+                        let (sin, cos) = turn.sin_cos();
+                        let dir = [
+                            side * (cos * image_right[0] - sin * image_right[1]),
+                            side * (sin * image_right[0] + cos * image_right[1]),
+                        ];
+                        let gap = rng.random_range(p.twin_gap_m[0]..=p.twin_gap_m[1]);
+                        let d = target_radius + radius + gap;
+                        let (x, y) = (target.position_m[0] + d * dir[0], target.position_m[1] + d * dir[1]);
+                        let inside =
+                            (x - p.region_center_m[0]).abs() <= half[0] && (y - p.region_center_m[1]).abs() <= half[1];
+                        if !inside {
+                            continue;
+                        }
+                        (x, y)
+                    }
+                };
+                let clear = placed.iter().enumerate().all(|(j, (o, r))| {
                     let d = ((o.position_m[0] - x).powi(2) + (o.position_m[1] - y).powi(2)).sqrt();
-                    d >= r + radius + p.min_gap_m
+                    // The twin's gap to the target is its own; 1e-4 m of slack for rounding.
+                    let gap = if beside.is_some() && j == 0 { -1e-4 } else { p.min_gap_m };
+                    d >= r + radius + gap
                 });
                 if clear {
                     found = Some([x, y]);

@@ -189,6 +189,14 @@ pub struct Placement {
     /// (default: 1000).
     #[serde(default = "default_max_tries")]
     pub max_tries: u32,
+    /// Range of the gap between the footprint circles of a group's target and its twin,
+    /// metres; 0 puts them in contact (default: `[0.0, 0.005]`).
+    #[serde(default = "default_twin_gap")]
+    pub twin_gap_m: [f32; 2],
+}
+
+fn default_twin_gap() -> [f32; 2] {
+    [0.0, 0.005]
 }
 
 fn default_region_size() -> [f32; 2] {
@@ -225,6 +233,7 @@ impl Default for Placement {
             drop_height_m: default_drop_height(),
             settle_max_s: default_settle_max(),
             max_tries: default_max_tries(),
+            twin_gap_m: default_twin_gap(),
         }
     }
 }
@@ -273,6 +282,17 @@ pub struct Group {
     /// Candidate distractors (default: every other object of `objects.set`, in its order).
     #[serde(default)]
     pub distractor_pool: Option<Vec<String>>,
+    /// A look-alike of the target (an object of `objects.set` that shares one of its names)
+    /// placed next to it, `placement.twin_gap_m` apart along the image's horizontal axis, in
+    /// every scene of the group as one of its distractors; the other distractors then never share
+    /// a name with the target, so that the instruction tells the two apart by colour or by side
+    /// (default: none).
+    #[serde(default)]
+    pub twin: Option<String>,
+    /// The names instructions may use for the target, each one of its catalogue names (default:
+    /// all its catalogue names).
+    #[serde(default)]
+    pub names: Option<Vec<String>>,
 }
 
 impl Group {
@@ -579,6 +599,9 @@ impl LoadedScenario {
         if p.min_gap_m.is_nan() || p.min_gap_m < 0.0 {
             return err("placement.min_gap_m", format!("expected a gap >= 0, got {}", p.min_gap_m));
         }
+        if !(p.twin_gap_m[0] >= 0.0 && p.twin_gap_m[1] >= p.twin_gap_m[0] && p.twin_gap_m[1] <= 0.1) {
+            return err("placement.twin_gap_m", format!("expected 0 <= low <= high <= 0.1 m, got {:?}", p.twin_gap_m));
+        }
         if !(p.drop_height_m >= 0.0 && p.drop_height_m <= 0.5) {
             return err("placement.drop_height_m", format!("expected 0..=0.5 m, got {}", p.drop_height_m));
         }
@@ -599,6 +622,23 @@ impl LoadedScenario {
             if g.trials == 0 {
                 return err(&format!("{field}.trials"), "expected at least one trial".into());
             }
+            if let Some(twin) = &g.twin {
+                if !s.objects.set.contains(twin) || twin == &g.target {
+                    return err(
+                        &format!("{field}.twin"),
+                        format!("expected an object of objects.set other than the target, got `{twin}`"),
+                    );
+                }
+                if s.trials.distractors == 0 {
+                    return err(
+                        &format!("{field}.twin"),
+                        "a twin is a distractor: trials.distractors must be >= 1".into(),
+                    );
+                }
+            }
+            if g.names.as_ref().is_some_and(|n| n.is_empty()) {
+                return err(&format!("{field}.names"), "expected at least one name".into());
+            }
             let pool = self.distractor_pool(g);
             for d in &pool {
                 if !s.objects.set.contains(d) {
@@ -611,12 +651,12 @@ impl LoadedScenario {
                     );
                 }
             }
-            if pool.len() < s.trials.distractors {
+            if pool.len() < self.drawn_distractors(g) {
                 return err(
                     &format!("{field}.distractor_pool"),
                     format!(
                         "{} distractors per scene requested but the pool holds {}",
-                        s.trials.distractors,
+                        self.drawn_distractors(g),
                         pool.len()
                     ),
                 );
@@ -689,11 +729,18 @@ impl LoadedScenario {
     }
 
     /// The distractor candidates of a group: its own pool, or every other object of the set.
+    /// A group's twin is not in its pool: it is in every scene of the group anyway.
     pub fn distractor_pool(&self, group: &Group) -> Vec<String> {
-        match &group.distractor_pool {
+        let pool = match &group.distractor_pool {
             Some(pool) => pool.clone(),
             None => self.scenario.objects.set.iter().filter(|o| **o != group.target).cloned().collect(),
-        }
+        };
+        pool.into_iter().filter(|o| Some(o) != group.twin.as_ref()).collect()
+    }
+
+    /// The number of distractors a group's scenes draw from its pool (those besides the twin).
+    pub fn drawn_distractors(&self, group: &Group) -> usize {
+        self.scenario.trials.distractors - usize::from(group.twin.is_some())
     }
 }
 

@@ -175,6 +175,13 @@ fn bad_scenarios_exit_2_naming_file_and_field() {
     let friction = scenario_in(d, "friction.toml", &format!("{SMALL}\n[table]\nfriction = 1.5\n"));
     expect_input_error(&["run", friction.to_str().unwrap(), "--dry-run"], "friction.toml", "table.friction");
     expect_input_error(&["run", "no/such/scenario.toml", "--dry-run"], "no/such/scenario.toml", "");
+    // A twin must share a name with the target, and a group's names must be the target's.
+    let twin =
+        scenario_in(d, "twin.toml", &SMALL.replace("target = \"apple\",", "target = \"apple\", twin = \"banana\","));
+    expect_input_error(&["run", twin.to_str().unwrap(), "--dry-run"], "twin.toml", "trials.groups[0].twin");
+    let names =
+        scenario_in(d, "names.toml", &SMALL.replace("target = \"apple\",", "target = \"apple\", names = [\"pear\"],"));
+    expect_input_error(&["run", names.to_str().unwrap(), "--dry-run"], "names.toml", "trials.groups[0].names");
 }
 
 #[test]

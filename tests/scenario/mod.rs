@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use graspbench::execution::ArmDriver;
 use graspbench::harness::Harness;
 use graspbench::scenario::select_trials;
 use graspbench::scene::settle;
@@ -33,4 +34,57 @@ fn each_paper_object_alone_is_lifted_by_a_top_down_oracle_grasp() {
         assert!(-g.approach.z > 15f32.to_radians().cos(), "{}: near top-down", r.target);
         assert!(r.evidence.final_height_m.unwrap() >= 0.10);
     }
+}
+
+/// Radius of an object's footprint circle about its origin (as the planner computes it).
+fn footprint_radius_m(h: &Harness, name: &str) -> f32 {
+    h.assets[name].visual.positions.iter().map(|p| (p.x * p.x + p.y * p.y).sqrt()).fold(0.0, f32::max)
+}
+
+#[test]
+fn clutter_twins_sit_beside_their_targets_and_the_side_named_is_the_side_in_the_image() {
+    let h = Harness::load(Path::new("scenarios/clutter.toml"), None).unwrap();
+    let s = &h.scenario.scenario;
+    let (lo, hi) = (s.placement.twin_gap_m[0], s.placement.twin_gap_m[1]);
+    let mut sides = 0;
+    for plan in &h.plans {
+        assert_eq!(plan.placements.len(), 8, "trial {}: eight objects", plan.index);
+        let group = s.trials.groups.iter().find(|g| g.display_name() == plan.group).unwrap();
+        let Some(twin) = &group.twin else { continue };
+        assert_eq!(&plan.distractors[0], twin);
+        let (t, w) = (&plan.placements[0], &plan.placements[1]);
+        let centres =
+            ((t.position_m[0] - w.position_m[0]).powi(2) + (t.position_m[1] - w.position_m[1]).powi(2)).sqrt();
+        let gap = centres - footprint_radius_m(&h, &t.object) - footprint_radius_m(&h, &w.object);
+        assert!(gap >= lo - 1e-4 && gap <= hi + 1e-4, "trial {}: gap {gap} m", plan.index);
+        // Only the twin shares a name with the target among the other six.
+        let names = group.names.clone().unwrap_or_else(|| h.catalog.get(&plan.target).unwrap().names.clone());
+        for d in &plan.distractors[1..] {
+            assert!(!h.catalog.get(d).unwrap().names.iter().any(|n| names.contains(n)), "trial {}: {d}", plan.index);
+        }
+        // "on the left" / "on the right": where the camera at the observation pose sees them.
+        let side = if plan.instruction.ends_with("on the left") {
+            -1.0
+        } else if plan.instruction.ends_with("on the right") {
+            1.0
+        } else {
+            continue;
+        };
+        let scene = h.build_scene(plan);
+        let driver = ArmDriver::new(&h.robot, &scene, h.world_from_base, h.q_observe);
+        let camera = s.camera.camera(driver.world_from_camera(&h.q_observe)).unwrap();
+        let u = |xy: [f32; 2]| {
+            let p = camera.camera_from_world().transform_point(graspbench::math::Vec3::new(xy[0], xy[1], 0.03));
+            camera.intrinsics.project(p).expect("in front of the camera")[0]
+        };
+        let (u_target, u_twin) = (u(t.position_m), u(w.position_m));
+        assert!(
+            side * (u_target - u_twin) > 20.0,
+            "trial {}: `{}` but u {u_target} vs {u_twin}",
+            plan.index,
+            plan.instruction
+        );
+        sides += 1;
+    }
+    assert!(sides >= 10, "the cola group is told apart by side: {sides} trials");
 }
