@@ -1,11 +1,23 @@
 //! Grasps: the GraspNet-convention grasp type, antipodal sampling, and the detectors.
 
+pub mod analytic;
 pub mod antipodal;
+pub mod cloud_collision;
 pub mod collision;
+pub mod eval;
+pub mod free_space;
+pub mod friction;
 #[allow(clippy::module_inception)]
 pub mod grasp;
 pub mod gripper_model;
+pub mod label_index;
+pub mod label_store;
+pub mod labels;
 pub mod oracle;
 pub mod pads;
+pub mod point_grid;
+pub mod random;
+pub mod surface_points;
+pub mod table_plane;
 
 pub use grasp::Grasp;
