@@ -136,11 +136,14 @@ mod tests {
         let other = Referent { names: &n, colour_words: &red_white, image_x_m: 0.1 };
         let s = spec("pick up the {colour} {name}");
         assert_eq!(
-            word_instruction(&s, &target, &[other.clone()], &mut rng()).unwrap(),
+            word_instruction(&s, &target, std::slice::from_ref(&other), &mut rng()).unwrap(),
             "pick up the can on the right"
         );
         let left = Referent { image_x_m: 0.0, ..target.clone() };
-        assert_eq!(word_instruction(&s, &left, &[other.clone()], &mut rng()).unwrap(), "pick up the can on the left");
+        assert_eq!(
+            word_instruction(&s, &left, std::slice::from_ref(&other), &mut rng()).unwrap(),
+            "pick up the can on the left"
+        );
         let tie = Referent { image_x_m: 0.11, ..target };
         assert!(word_instruction(&s, &tie, &[other], &mut rng()).is_err());
     }
