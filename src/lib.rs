@@ -35,6 +35,7 @@ pub mod sensor;
 pub mod execution;
 pub mod judge;
 pub mod report;
+pub mod selection;
 
 pub mod bench;
 pub mod cli;

@@ -18,6 +18,7 @@ use crate::rng::{Stream, trial_rng};
 use crate::scenario::TrialPlan;
 use crate::scene::view::render_scene;
 use crate::scene::{Scene, settle};
+use crate::selection::{NmsSettings, SelectionCounts, TargetRegion, first_feasible, on_target_unique};
 use crate::sensor::{Camera, Frame, PointCloud, RayGrid, Renderer};
 
 /// Where the target's mask comes from.
@@ -138,6 +139,7 @@ pub fn unfinished_record(plan: &TrialPlan, perception: Perception) -> TrialRecor
         candidates: 0,
         chosen_grasp: None,
         phases: Vec::new(),
+        selection: SelectionCounts::default(),
         timings_ms: BTreeMap::new(),
     }
 }
@@ -247,34 +249,57 @@ fn trial_body(
         return Verdict::failure(FailureKind::NoGrasp, Evidence { phase: Some("grasps".into()), ..Default::default() });
     }
 
-    // Selection: the best candidate the arm can reach.
+    // Selection (the paper's section 3.4, step 4): the candidates whose centre is on the
+    // target's mask, pose NMS, collisions, the best the arm can reach. The oracle's grasps are
+    // collision-free against the true scene and the analytic detector checks the observed
+    // cloud itself, so neither is checked again here.
     let t = Instant::now();
     let velocity_scale = s.robot.velocity_scale as f64;
-    let mut first_failure = None;
-    let mut chosen = None;
-    for (i, g) in candidates.iter().enumerate() {
-        match plan_grasp(&driver, g, &s.motion, velocity_scale) {
-            Ok(p) => {
-                chosen = Some((i, p));
-                break;
-            }
-            Err(e) => {
-                first_failure.get_or_insert(e);
-            }
+    let region = TargetRegion { mask: &target_mask, box_px: None };
+    let mut counts = SelectionCounts::default();
+    let ranked = on_target_unique(&candidates, &camera, &region, NmsSettings::default(), &mut counts);
+    let mut planning_ms = 0.0;
+    let chosen = first_feasible(
+        &ranked,
+        |_| false,
+        |g| {
+            let t = Instant::now();
+            let planned = plan_grasp(&driver, g, &s.motion, velocity_scale);
+            planning_ms += ms(t);
+            planned
+        },
+        &mut counts,
+    );
+    timings.insert("planning".into(), planning_ms);
+    timings.insert("selection".into(), ms(t) - planning_ms);
+    record.selection = counts;
+    let chosen_in_candidates = chosen.as_ref().ok().and_then(|(i, _)| candidates.iter().position(|c| *c == ranked[*i]));
+    observer.grasps(&candidates, chosen_in_candidates);
+    let planned = match chosen {
+        Ok((_, planned)) => planned,
+        Err(None) => {
+            return Verdict::failure(
+                FailureKind::NoGrasp,
+                Evidence {
+                    phase: Some("selection".into()),
+                    detail: Some(format!(
+                        "none of {} candidates is on the target's mask and collision-free ({} off the mask, {} colliding)",
+                        counts.candidates, counts.off_target, counts.colliding
+                    )),
+                    ..Default::default()
+                },
+            );
         }
-    }
-    timings.insert("selection".into(), ms(t));
-    observer.grasps(&candidates, chosen.as_ref().map(|(i, _)| *i));
-    let Some((_, planned)) = chosen else {
-        let e = first_failure.expect("candidates were tried");
-        return Verdict::failure(
-            FailureKind::Unreachable,
-            Evidence {
-                phase: Some(e.motion.into()),
-                detail: Some(format!("none of {} grasps is reachable; the best: {}", candidates.len(), e.reason)),
-                ..Default::default()
-            },
-        );
+        Err(Some(e)) => {
+            return Verdict::failure(
+                FailureKind::Unreachable,
+                Evidence {
+                    phase: Some(e.motion.into()),
+                    detail: Some(format!("none of {} grasps is reachable; the best: {}", counts.unreachable, e.reason)),
+                    ..Default::default()
+                },
+            );
+        }
     };
     record.chosen_grasp = Some(planned.grasp);
 
@@ -283,7 +308,7 @@ fn trial_body(
     let mut on_step = |scene: &Scene, driver: &ArmDriver, phase: &str| observer.step(scene, driver, phase);
     let settings = ExecutionSettings { gripper: &s.gripper, motion: &s.motion, velocity_scale };
     let execution = execute(&mut scene, &mut driver, target, &planned, settings, &mut on_step);
-    timings.insert("execution".into(), ms(t));
+    timings.insert("physics".into(), ms(t));
     record.phases.extend(execution.phases);
     execution.verdict
 }

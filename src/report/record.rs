@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::judge::{Evidence, FailureKind};
 use crate::perception::grasp::Grasp;
+use crate::selection::SelectionCounts;
 
 /// One execution phase and when it ran, in simulated seconds since the trial's scene was built.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,8 +52,11 @@ pub struct TrialRecord {
     pub chosen_grasp: Option<Grasp>,
     /// The execution phases.
     pub phases: Vec<PhaseRecord>,
+    /// What the selection dropped, by reason.
+    #[serde(default)]
+    pub selection: SelectionCounts,
     /// Wall-clock milliseconds per stage (`settle`, `render`, `grounding`, `grasps`,
-    /// `selection`, `execution`, `total`); not part of determinism checks.
+    /// `selection`, `planning`, `physics`, `total`); not part of determinism checks.
     pub timings_ms: BTreeMap<String, f64>,
 }
 

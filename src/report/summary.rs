@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use super::record::TrialRecord;
 use super::stats::wilson95;
 use crate::judge::FailureKind;
+use crate::selection::SelectionCounts;
 
 /// One group's results.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -51,6 +52,9 @@ pub struct Summary {
     pub failures: BTreeMap<String, usize>,
     /// Median wall-clock milliseconds per stage over the trials.
     pub median_stage_ms: BTreeMap<String, f64>,
+    /// The selection's rejections by reason, summed over the trials.
+    #[serde(default)]
+    pub selection: SelectionCounts,
     /// Wall-clock seconds of the run (of the slowest shard, after a merge).
     pub wall_s: f64,
     /// The harness version that produced it.
@@ -107,6 +111,16 @@ pub fn summarize(info: &RunInfo, records: &[TrialRecord]) -> Summary {
         }
     }
     let median_stage_ms = stages.into_iter().map(|(k, v)| (k, median(v))).collect();
+    let mut selection = SelectionCounts::default();
+    for r in records {
+        let c = &r.selection;
+        selection.candidates += c.candidates;
+        selection.off_target += c.off_target;
+        selection.suppressed += c.suppressed;
+        selection.colliding += c.colliding;
+        selection.unreachable += c.unreachable;
+        selection.untried += c.untried;
+    }
     Summary {
         scenario: info.scenario.clone(),
         seed: info.seed,
@@ -119,6 +133,7 @@ pub fn summarize(info: &RunInfo, records: &[TrialRecord]) -> Summary {
         groups,
         failures,
         median_stage_ms,
+        selection,
         wall_s: info.wall_s,
         version: env!("CARGO_PKG_VERSION").to_string(),
     }
@@ -137,6 +152,9 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     let n = v.len();
     if n % 2 == 1 { v[n / 2] } else { 0.5 * (v[n / 2 - 1] + v[n / 2]) }
 }
+
+/// The stages of a trial in the order of the data flow.
+const STAGE_ORDER: [&str; 8] = ["settle", "render", "grounding", "grasps", "selection", "planning", "physics", "total"];
 
 /// The Table-4-style report as Markdown.
 pub fn table_markdown(summary: &Summary) -> String {
@@ -172,8 +190,20 @@ pub fn table_markdown(summary: &Summary) -> String {
         let f: Vec<String> = summary.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
         s.push_str(&format!("Failures: {}.\n\n", f.join(", ")));
     }
+    let c = &summary.selection;
+    if c.candidates > 0 {
+        s.push_str(&format!(
+            "Selection, over all trials: {} candidates; {} off the target's mask, {} suppressed by pose NMS, \
+             {} colliding, {} unreachable, {} left untried behind the chosen grasps.\n\n",
+            c.candidates, c.off_target, c.suppressed, c.colliding, c.unreachable, c.untried
+        ));
+    }
     if !summary.median_stage_ms.is_empty() {
-        let t: Vec<String> = summary.median_stage_ms.iter().map(|(k, v)| format!("{k} {v:.1}")).collect();
+        // The data flow's order first, then anything else by name.
+        let rank = |k: &str| STAGE_ORDER.iter().position(|s| *s == k).unwrap_or(STAGE_ORDER.len());
+        let mut stages: Vec<(&String, &f64)> = summary.median_stage_ms.iter().collect();
+        stages.sort_by_key(|(k, _)| (rank(k), (*k).clone()));
+        let t: Vec<String> = stages.iter().map(|(k, v)| format!("{k} {v:.1}")).collect();
         s.push_str(&format!("Median wall time per stage (ms): {}.\n", t.join(", ")));
     }
     s

@@ -196,6 +196,7 @@ fn a_trial_that_raises_still_gets_a_complete_trace() {
         candidates: 0,
         chosen_grasp: None,
         phases: Vec::new(),
+        selection: Default::default(),
         timings_ms: Default::default(),
     };
     trace.finished(&record);
