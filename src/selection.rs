@@ -58,6 +58,21 @@ impl SelectionCounts {
     }
 }
 
+/// The box `[u_min, v_min, u_max, v_max]` (pixel edges) of a row-major mask `width` wide;
+/// `None` when it is empty.
+pub fn mask_box(mask: &[bool], width: u32) -> Option<[f32; 4]> {
+    let w = width.max(1) as usize;
+    let mut b: Option<[usize; 4]> = None;
+    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let (u, v) = (i % w, i / w);
+        b = Some(match b {
+            None => [u, v, u, v],
+            Some([u0, v0, u1, v1]) => [u0.min(u), v0.min(v), u1.max(u), v1.max(v)],
+        });
+    }
+    b.map(|[u0, v0, u1, v1]| [u0 as f32 - 0.5, v0 as f32 - 0.5, u1 as f32 + 0.5, v1 as f32 + 0.5])
+}
+
 /// Whether the centre of `grasp` projects inside the target region.
 pub fn centre_on_target(grasp: &Grasp, camera: &Camera, region: &TargetRegion) -> bool {
     let p = camera.camera_from_world().transform_point(grasp.center_m);
@@ -199,6 +214,15 @@ mod tests {
             SelectionCounts { candidates: 7, off_target: 1, suppressed: 2, colliding: 1, unreachable: 1, untried: 1 };
         assert_eq!(counts, want);
         assert_eq!(counts.after_nms(), 4);
+    }
+
+    #[test]
+    fn the_box_of_a_mask_spans_its_pixels_edges() {
+        let mut mask = vec![false; 4 * 3];
+        assert_eq!(mask_box(&mask, 4), None);
+        mask[4 + 1] = true; // (1, 1)
+        mask[2 * 4 + 3] = true; // (3, 2)
+        assert_eq!(mask_box(&mask, 4), Some([0.5, 0.5, 3.5, 2.5]));
     }
 
     #[test]

@@ -18,7 +18,7 @@ use crate::rng::{Stream, trial_rng};
 use crate::scenario::TrialPlan;
 use crate::scene::view::render_scene;
 use crate::scene::{Scene, settle};
-use crate::selection::{NmsSettings, SelectionCounts, TargetRegion, first_feasible, on_target_unique};
+use crate::selection::{NmsSettings, SelectionCounts, TargetRegion, first_feasible, mask_box, on_target_unique};
 use crate::sensor::{Camera, Frame, PointCloud, RayGrid, Renderer};
 
 /// Where the target's mask comes from.
@@ -86,6 +86,8 @@ pub trait TrialObserver {
     fn settled(&mut self, _scene: &Scene, _driver: &ArmDriver) {}
     /// The camera's frame at the observation pose (with sensor noise) and the camera.
     fn observed(&mut self, _frame: &Frame, _camera: &Camera) {}
+    /// What the grounding found: the target's mask and box in the camera's image.
+    fn grounded(&mut self, _region: &TargetRegion, _frame: &Frame) {}
     /// The candidates on the target and the index of the one executed.
     fn grasps(&mut self, _candidates: &[Grasp], _chosen: Option<usize>) {}
     /// After every physics step of the execution.
@@ -201,6 +203,7 @@ fn trial_body(
                     },
                 );
             }
+            observer.grounded(&TargetRegion { box_px: mask_box(&mask, frame.width), mask: &mask }, &frame);
             (target, mask)
         }
         Grounding::Learned => {
@@ -255,7 +258,7 @@ fn trial_body(
     // cloud itself, so neither is checked again here.
     let t = Instant::now();
     let velocity_scale = s.robot.velocity_scale as f64;
-    let region = TargetRegion { mask: &target_mask, box_px: None };
+    let region = TargetRegion { mask: &target_mask, box_px: mask_box(&target_mask, frame.width) };
     let mut counts = SelectionCounts::default();
     let ranked = on_target_unique(&candidates, &camera, &region, NmsSettings::default(), &mut counts);
     let mut planning_ms = 0.0;

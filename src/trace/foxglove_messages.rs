@@ -113,6 +113,20 @@ pub fn depth_mm(frame: &Frame, frame_id: &str, time_ns: u64) -> RawImage {
     }
 }
 
+/// A row-major mask as an 8-bit image (`mono8`): 255 where set, 0 elsewhere.
+pub fn mask_mono8(mask: &[bool], width: u32, height: u32, frame_id: &str, time_ns: u64) -> RawImage {
+    let data: Vec<u8> = mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+    RawImage {
+        timestamp: Some(timestamp(time_ns)),
+        frame_id: frame_id.into(),
+        width,
+        height,
+        encoding: "mono8".into(),
+        step: width,
+        data: Bytes::from(data),
+    }
+}
+
 /// Bytes per point of [`point_cloud`]: x, y, z as f32, then red, green, blue, alpha as u8.
 pub const POINT_STRIDE: u32 = 16;
 

@@ -9,6 +9,7 @@
 //! | `/camera/rgb` | `foxglove.CompressedImage` | the observed colour image, PNG |
 //! | `/camera/depth` | `foxglove.RawImage` | the observed depth, `16UC1` millimetres (0 = none) |
 //! | `/camera/cloud` | `foxglove.PointCloud` | the depth back-projected into `world`, coloured, every 4th pixel of every 4th row |
+//! | `/camera/target_mask` | `foxglove.RawImage` | the grounded target's mask, `mono8` (255 on the target) |
 //! | `/grasps/candidates` | `foxglove.PosesInFrame` | the candidate grasps on the target (GraspNet frame: x along the approach) |
 //! | `/grasps/chosen` | `foxglove.PosesInFrame` | the executed grasp |
 //! | `/grasps/markers` | `foxglove.SceneUpdate` | gripper outlines: candidates coloured by score, the executed one in cyan |
@@ -31,6 +32,7 @@ use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
+use crate::selection::TargetRegion;
 use crate::sensor::{Camera, Frame};
 use crate::trace::colours::linear_to_srgb8;
 use crate::trial::TrialObserver;
@@ -51,6 +53,8 @@ pub mod topics {
     pub const DEPTH: &str = "/camera/depth";
     /// The point cloud.
     pub const CLOUD: &str = "/camera/cloud";
+    /// The grounded target's mask (`mono8`, 255 on the target).
+    pub const TARGET_MASK: &str = "/camera/target_mask";
     /// Candidate grasp poses.
     pub const CANDIDATES: &str = "/grasps/candidates";
     /// The executed grasp's pose.
@@ -239,6 +243,25 @@ impl TrialObserver for McapTrace {
                 cloud.len(),
                 state.options.cloud_pixel_stride
             );
+            log(sink, t, Level::Info, message)
+        });
+    }
+
+    fn grounded(&mut self, region: &TargetRegion, frame: &Frame) {
+        self.write(|sink, state| {
+            let t = state.time_ns;
+            sink.write(
+                topics::TARGET_MASK,
+                t,
+                &fm::mask_mono8(region.mask, frame.width, frame.height, CAMERA_FRAME, t),
+            )?;
+            let pixels = region.mask.iter().filter(|&&m| m).count();
+            let message = match region.box_px {
+                Some([u0, v0, u1, v1]) => {
+                    format!("grounded the target: {pixels} px, box u {u0:.0}..{u1:.0}, v {v0:.0}..{v1:.0}")
+                }
+                None => format!("grounded the target: {pixels} px, no box"),
+            };
             log(sink, t, Level::Info, message)
         });
     }

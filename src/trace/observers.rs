@@ -5,6 +5,7 @@ use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
+use crate::selection::TargetRegion;
 use crate::sensor::{Camera, Frame};
 use crate::trial::TrialObserver;
 
@@ -24,6 +25,9 @@ impl TrialObserver for Observers<'_> {
     }
     fn observed(&mut self, frame: &Frame, camera: &Camera) {
         self.all.iter_mut().for_each(|o| o.observed(frame, camera));
+    }
+    fn grounded(&mut self, region: &TargetRegion, frame: &Frame) {
+        self.all.iter_mut().for_each(|o| o.grounded(region, frame));
     }
     fn grasps(&mut self, candidates: &[Grasp], chosen: Option<usize>) {
         self.all.iter_mut().for_each(|o| o.grasps(candidates, chosen));

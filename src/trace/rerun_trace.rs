@@ -20,8 +20,8 @@
 //! no rayon call between the two.
 
 use rerun::{
-    Color, DepthImage, Image, LineStrips3D, Mesh3D, Pinhole, Points3D, Quaternion, RecordingStream, Scalars, TextLog,
-    TextLogLevel, TimeCell, Transform3D, ViewCoordinates,
+    Boxes2D, Color, DepthImage, Image, LineStrips3D, Mesh3D, Pinhole, Points3D, Quaternion, RecordingStream, Scalars,
+    TextLog, TextLogLevel, TimeCell, Transform3D, ViewCoordinates,
 };
 
 use super::colours::{CHOSEN_COLOUR, linear_to_srgb8, score_colour};
@@ -38,6 +38,7 @@ use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
+use crate::selection::TargetRegion;
 use crate::sensor::writers::depth_to_millimetres;
 use crate::sensor::{Camera, Frame};
 use crate::trial::TrialObserver;
@@ -208,6 +209,16 @@ impl TrialObserver for RerunTrace {
             .with_colors(cloud.colors.iter().map(|c| Color::from_rgb(c[0], c[1], c[2])))
             .with_radii([0.002]);
         self.log_now(&self.path("world/cloud"), &points);
+    }
+
+    fn grounded(&mut self, region: &TargetRegion, frame: &Frame) {
+        let camera_path = self.path(&format!("world/{CAMERA_FRAME}"));
+        let mask: Vec<u8> = region.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+        self.log_now(&format!("{camera_path}/target_mask"), &Image::from_l8(mask, [frame.width, frame.height]));
+        if let Some([u0, v0, u1, v1]) = region.box_px {
+            let b = Boxes2D::from_mins_and_sizes([(u0, v0)], [(u1 - u0, v1 - v0)]).with_labels(["target"]);
+            self.log_now(&format!("{camera_path}/target_box"), &b);
+        }
     }
 
     fn grasps(&mut self, candidates: &[Grasp], chosen: Option<usize>) {

@@ -80,6 +80,7 @@ fn a_smoke_run_writes_one_complete_foxglove_trace_per_trial() {
         (topics::RGB, "foxglove.CompressedImage"),
         (topics::DEPTH, "foxglove.RawImage"),
         (topics::CLOUD, "foxglove.PointCloud"),
+        (topics::TARGET_MASK, "foxglove.RawImage"),
         (topics::CANDIDATES, "foxglove.PosesInFrame"),
         (topics::CHOSEN, "foxglove.PosesInFrame"),
         (topics::GRASP_MARKERS, "foxglove.SceneUpdate"),
@@ -106,6 +107,11 @@ fn a_smoke_run_writes_one_complete_foxglove_trace_per_trial() {
     let cloud = PointCloud::decode(&all.iter().find(|m| m.0 == topics::CLOUD).unwrap().3[..]).unwrap();
     let points = cloud.data.len() / cloud.point_stride as usize;
     assert!(points > 1_000 && points < 100_000, "{points} points");
+    // The grounded mask: one byte a pixel, some of them on the target.
+    let mask = RawImage::decode(&all.iter().find(|m| m.0 == topics::TARGET_MASK).unwrap().3[..]).unwrap();
+    assert_eq!((mask.encoding.as_str(), mask.data.len()), ("mono8", (mask.width * mask.height) as usize));
+    let on = mask.data.iter().filter(|&&b| b == 255).count();
+    assert!(on > 100 && on < mask.data.len() / 4, "{on} target pixels");
 }
 
 #[test]
