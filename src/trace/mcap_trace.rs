@@ -198,16 +198,7 @@ impl TrialObserver for McapTrace {
             meta.insert("instruction".into(), plan.instruction.clone());
             meta.insert("seed".into(), plan.seed.to_string());
             sink.metadata("trial", meta)?;
-            let message = format!(
-                "trial {} ({} #{}): \"{}\"; target {}, distractors {}",
-                plan.index,
-                plan.group,
-                plan.trial_in_group,
-                plan.instruction,
-                plan.target,
-                plan.distractors.join(", ")
-            );
-            log(sink, state.time_ns, Level::Info, message)
+            log(sink, state.time_ns, Level::Info, plan_message(plan))
         });
     }
 
@@ -327,6 +318,20 @@ impl TrialObserver for McapTrace {
 
 /// The outcome as one line, and its log level (info for a success, warning for a failed grasp,
 /// error for a trial that raised).
+/// The first line of a trace's log: the trial, its instruction and its objects.
+pub fn plan_message(plan: &TrialPlan) -> String {
+    format!(
+        "trial {} ({} #{}): \"{}\"; target {}, distractors {}",
+        plan.index,
+        plan.group,
+        plan.trial_in_group,
+        plan.instruction,
+        plan.target,
+        plan.distractors.join(", ")
+    )
+}
+
+/// The outcome line of a trace's log: its level and text.
 pub fn outcome_message(record: &TrialRecord) -> (Level, String) {
     let e = &record.evidence;
     let mut parts = Vec::new();

@@ -28,7 +28,7 @@ use super::colours::{CHOSEN_COLOUR, linear_to_srgb8, score_colour};
 use super::frames::{CAMERA_FRAME, SceneFrames, TABLE_FRAME, link_frame};
 use super::gripper_outline::gripper_outline;
 use super::mcap_sink::nanos;
-use super::mcap_trace::{TraceOptions, outcome_message};
+use super::mcap_trace::{TraceOptions, outcome_message, plan_message};
 use super::trace_cloud::trace_cloud;
 use crate::execution::ArmDriver;
 use crate::execution::contacts::link_object_force_n;
@@ -155,16 +155,7 @@ impl RerunTrace {
 impl TrialObserver for RerunTrace {
     fn started(&mut self, plan: &TrialPlan) {
         self.log_static(&self.path("world"), &ViewCoordinates::RIGHT_HAND_Z_UP());
-        let message = format!(
-            "trial {} ({} #{}): \"{}\"; target {}, distractors {}",
-            plan.index,
-            plan.group,
-            plan.trial_in_group,
-            plan.instruction,
-            plan.target,
-            plan.distractors.join(", ")
-        );
-        self.text(TextLogLevel::INFO.into(), message);
+        self.text(TextLogLevel::INFO.into(), plan_message(plan));
     }
 
     fn settled(&mut self, scene: &Scene, driver: &ArmDriver) {

@@ -11,7 +11,7 @@ use graspbench::scenario::TrialPlan;
 use graspbench::sensor::writers::depth_to_millimetres;
 use graspbench::sensor::{Camera, Frame};
 use graspbench::trace::{McapTrace, Observers, TraceOptions, topics};
-use graspbench::trial::{GraspSource, Grounding, Perception, TrialObserver, run_trial};
+use graspbench::trial::{GraspSource, Grounding, Perception, TrialObserver, run_trial, unfinished_record};
 use prost::Message as _;
 
 use crate::cli::graspbench;
@@ -187,23 +187,9 @@ fn a_trial_that_raises_still_gets_a_complete_trace() {
     assert!(result.is_err());
     // What `graspbench run` does with a trial that raised: an `error` record ends the trace.
     let record = TrialRecord {
-        index: plan.index,
-        group: plan.group.clone(),
-        trial_in_group: plan.trial_in_group,
-        target: plan.target.clone(),
-        distractors: plan.distractors.clone(),
-        instruction: plan.instruction.clone(),
-        seed: plan.seed,
-        grounding: "oracle".into(),
-        grasps: "oracle".into(),
-        success: false,
         failure: Some(graspbench::judge::FailureKind::Error),
         evidence: graspbench::judge::Evidence { detail: Some("panic: raised".into()), ..Default::default() },
-        candidates: 0,
-        chosen_grasp: None,
-        phases: Vec::new(),
-        selection: Default::default(),
-        timings_ms: Default::default(),
+        ..unfinished_record(plan, perception)
     };
     trace.finished(&record);
     trace.finish().unwrap();

@@ -139,6 +139,18 @@ impl SlabExtent {
 /// Most depths [`slab_extents`] takes at once.
 pub const MAX_DEPTHS: usize = 8;
 
+/// Point `i`'s coordinates in the pinch frame at `origin`: (side, closing, approach).
+fn pinch_coordinates<'a>(
+    points: &'a [Vec3],
+    origin: Vec3,
+    axes: &'a PinchAxes,
+) -> impl Fn(usize) -> (f32, f32, f32) + 'a {
+    move |i| {
+        let r = points[i] - origin;
+        (r.dot(axes.side), r.dot(axes.closing), r.dot(axes.approach))
+    }
+}
+
 /// One pass over `points`: for each depth `d` in `depths_m` (the tcp at `origin + approach * d`),
 /// the points' extent along the closing axis inside the pads' window, into `out[k]`.
 ///
@@ -152,16 +164,7 @@ pub fn slab_extents(
     depths_m: &[f32],
     out: &mut [SlabExtent],
 ) {
-    slab_extents_by(
-        points.len(),
-        |i| {
-            let r = points[i] - origin;
-            (r.dot(axes.side), r.dot(axes.closing), r.dot(axes.approach))
-        },
-        window,
-        depths_m,
-        out,
-    );
+    slab_extents_by(points.len(), pinch_coordinates(points, origin, axes), window, depths_m, out);
 }
 
 /// [`slab_extents`] over `n` points given by their frame coordinates `coords(i) = (side,
@@ -258,17 +261,7 @@ pub fn patch_slopes(
     extent: &SlabExtent,
     patch_m: f32,
 ) -> (f32, f32) {
-    patch_slopes_by(
-        points.len(),
-        |i| {
-            let r = points[i] - origin;
-            (r.dot(axes.side), r.dot(axes.closing), r.dot(axes.approach))
-        },
-        window,
-        depth_m,
-        extent,
-        patch_m,
-    )
+    patch_slopes_by(points.len(), pinch_coordinates(points, origin, axes), window, depth_m, extent, patch_m)
 }
 
 /// [`patch_slopes`] over points given by their frame coordinates (see [`slab_extents_by`]).
