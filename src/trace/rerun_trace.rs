@@ -20,15 +20,15 @@
 //! no rayon call between the two.
 
 use rerun::{
-    Color, DepthImage, Image, LineStrips3D, Mesh3D, Pinhole, Points3D, Quaternion, RecordingStream, Scalars, TextLog,
-    TextLogLevel, TimeCell, Transform3D, ViewCoordinates,
+    Boxes2D, Color, DepthImage, Image, LineStrips3D, Mesh3D, Pinhole, Points3D, Quaternion, RecordingStream, Scalars,
+    TextLog, TextLogLevel, TimeCell, Transform3D, ViewCoordinates,
 };
 
 use super::colours::{CHOSEN_COLOUR, linear_to_srgb8, score_colour};
 use super::frames::{CAMERA_FRAME, SceneFrames, TABLE_FRAME, link_frame};
 use super::gripper_outline::gripper_outline;
 use super::mcap_sink::nanos;
-use super::mcap_trace::{TraceOptions, outcome_message};
+use super::mcap_trace::{TraceOptions, outcome_message, plan_message};
 use super::trace_cloud::trace_cloud;
 use crate::execution::ArmDriver;
 use crate::execution::contacts::link_object_force_n;
@@ -38,6 +38,7 @@ use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
+use crate::selection::TargetRegion;
 use crate::sensor::writers::depth_to_millimetres;
 use crate::sensor::{Camera, Frame};
 use crate::trial::TrialObserver;
@@ -154,16 +155,7 @@ impl RerunTrace {
 impl TrialObserver for RerunTrace {
     fn started(&mut self, plan: &TrialPlan) {
         self.log_static(&self.path("world"), &ViewCoordinates::RIGHT_HAND_Z_UP());
-        let message = format!(
-            "trial {} ({} #{}): \"{}\"; target {}, distractors {}",
-            plan.index,
-            plan.group,
-            plan.trial_in_group,
-            plan.instruction,
-            plan.target,
-            plan.distractors.join(", ")
-        );
-        self.text(TextLogLevel::INFO.into(), message);
+        self.text(TextLogLevel::INFO.into(), plan_message(plan));
     }
 
     fn settled(&mut self, scene: &Scene, driver: &ArmDriver) {
@@ -208,6 +200,16 @@ impl TrialObserver for RerunTrace {
             .with_colors(cloud.colors.iter().map(|c| Color::from_rgb(c[0], c[1], c[2])))
             .with_radii([0.002]);
         self.log_now(&self.path("world/cloud"), &points);
+    }
+
+    fn grounded(&mut self, region: &TargetRegion, frame: &Frame) {
+        let camera_path = self.path(&format!("world/{CAMERA_FRAME}"));
+        let mask: Vec<u8> = region.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+        self.log_now(&format!("{camera_path}/target_mask"), &Image::from_l8(mask, [frame.width, frame.height]));
+        if let Some([u0, v0, u1, v1]) = region.box_px {
+            let b = Boxes2D::from_mins_and_sizes([(u0, v0)], [(u1 - u0, v1 - v0)]).with_labels(["target"]);
+            self.log_now(&format!("{camera_path}/target_box"), &b);
+        }
     }
 
     fn grasps(&mut self, candidates: &[Grasp], chosen: Option<usize>) {

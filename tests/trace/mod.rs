@@ -11,7 +11,7 @@ use graspbench::scenario::TrialPlan;
 use graspbench::sensor::writers::depth_to_millimetres;
 use graspbench::sensor::{Camera, Frame};
 use graspbench::trace::{McapTrace, Observers, TraceOptions, topics};
-use graspbench::trial::{GraspSource, Grounding, Perception, TrialObserver, run_trial};
+use graspbench::trial::{GraspSource, Grounding, Perception, TrialObserver, run_trial, unfinished_record};
 use prost::Message as _;
 
 use crate::cli::graspbench;
@@ -80,6 +80,7 @@ fn a_smoke_run_writes_one_complete_foxglove_trace_per_trial() {
         (topics::RGB, "foxglove.CompressedImage"),
         (topics::DEPTH, "foxglove.RawImage"),
         (topics::CLOUD, "foxglove.PointCloud"),
+        (topics::TARGET_MASK, "foxglove.RawImage"),
         (topics::CANDIDATES, "foxglove.PosesInFrame"),
         (topics::CHOSEN, "foxglove.PosesInFrame"),
         (topics::GRASP_MARKERS, "foxglove.SceneUpdate"),
@@ -106,6 +107,11 @@ fn a_smoke_run_writes_one_complete_foxglove_trace_per_trial() {
     let cloud = PointCloud::decode(&all.iter().find(|m| m.0 == topics::CLOUD).unwrap().3[..]).unwrap();
     let points = cloud.data.len() / cloud.point_stride as usize;
     assert!(points > 1_000 && points < 100_000, "{points} points");
+    // The grounded mask: one byte a pixel, some of them on the target.
+    let mask = RawImage::decode(&all.iter().find(|m| m.0 == topics::TARGET_MASK).unwrap().3[..]).unwrap();
+    assert_eq!((mask.encoding.as_str(), mask.data.len()), ("mono8", (mask.width * mask.height) as usize));
+    let on = mask.data.iter().filter(|&&b| b == 255).count();
+    assert!(on > 100 && on < mask.data.len() / 4, "{on} target pixels");
 }
 
 #[test]
@@ -181,22 +187,9 @@ fn a_trial_that_raises_still_gets_a_complete_trace() {
     assert!(result.is_err());
     // What `graspbench run` does with a trial that raised: an `error` record ends the trace.
     let record = TrialRecord {
-        index: plan.index,
-        group: plan.group.clone(),
-        trial_in_group: plan.trial_in_group,
-        target: plan.target.clone(),
-        distractors: plan.distractors.clone(),
-        instruction: plan.instruction.clone(),
-        seed: plan.seed,
-        grounding: "oracle".into(),
-        grasps: "oracle".into(),
-        success: false,
         failure: Some(graspbench::judge::FailureKind::Error),
         evidence: graspbench::judge::Evidence { detail: Some("panic: raised".into()), ..Default::default() },
-        candidates: 0,
-        chosen_grasp: None,
-        phases: Vec::new(),
-        timings_ms: Default::default(),
+        ..unfinished_record(plan, perception)
     };
     trace.finished(&record);
     trace.finish().unwrap();
