@@ -39,6 +39,128 @@ pub enum Command {
     /// Render a trial's settled scene from the observation pose: RGB, depth, segmentation,
     /// point cloud and camera files.
     Render(RenderArgs),
+    /// Generate a rendered data set (grounding: scenes, referring expressions, boxes, masks,
+    /// and the tokenizer).
+    Dataset(DatasetArgs),
+    /// Train a model on a generated data set.
+    Train(TrainArgs),
+    /// Evaluate trained models (grounding: the paper's Table 1).
+    Eval(EvalArgs),
+}
+
+// --- Learned grounding (issue 7): dataset, train, eval. ---
+
+/// What `graspbench dataset` generates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DatasetTarget {
+    /// RoboRefIt-like scenes with referring expressions, boxes and masks.
+    Grounding,
+}
+
+/// Arguments of `graspbench dataset`.
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    /// What to generate.
+    #[arg(value_enum)]
+    pub target: DatasetTarget,
+    /// The output folder (under data/, which git ignores).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The seed of every scene, camera, light and expression.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// How many images.
+    #[arg(long, value_enum, default_value = "full")]
+    pub size: crate::dataset::grounding::DatasetSize,
+    /// The scenario whose objects, table, robot and camera the scenes use.
+    #[arg(long, default_value = "scenarios/grounding-data.toml")]
+    pub scenario: PathBuf,
+    /// The general English word list added to the tokenizer's corpus.
+    #[arg(long, default_value = "assets/text/common-english.txt")]
+    pub words: PathBuf,
+    /// The tokenizer's vocabulary size.
+    #[arg(long, default_value_t = 2000)]
+    pub vocab: usize,
+}
+
+/// What `graspbench train` trains.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum TrainTarget {
+    /// The vision-language grounding model.
+    Grounding,
+}
+
+/// Arguments of `graspbench train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// What to train.
+    #[arg(value_enum)]
+    pub target: TrainTarget,
+    /// The normalisation of the visual-language encoder.
+    #[arg(long, value_enum, default_value = "dyt")]
+    pub preset: crate::perception::grounding::NormPreset,
+    /// Wall-time budget, minutes (the learning rate decays over it; a resumed run counts its
+    /// earlier time).
+    #[arg(long, default_value_t = 55.0)]
+    pub minutes: f64,
+    /// Train a fixed number of steps instead of a time budget.
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// The data set's folder.
+    #[arg(long, default_value = "data/grounding")]
+    pub data: PathBuf,
+    /// Checkpoints, loss curve and state (default: results/train/grounding-PRESET); resumed
+    /// when it holds a checkpoint.
+    #[arg(long)]
+    pub work: Option<PathBuf>,
+    /// Where the weights, their configuration and the tokenizer go.
+    #[arg(long, default_value = "assets/models")]
+    pub out: PathBuf,
+    /// Expressions per step.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 8e-4)]
+    pub lr: f64,
+    /// The seed of the epoch orders.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// What `graspbench eval` evaluates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EvalTarget {
+    /// The vision-language grounding model.
+    Grounding,
+}
+
+/// Arguments of `graspbench eval`.
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// What to evaluate.
+    #[arg(value_enum)]
+    pub target: EvalTarget,
+    /// The split: testA (seen objects, new scenes) or testB (held-out objects and phrasings).
+    #[arg(long, default_value = "testA", value_parser = ["testA", "testB", "train"])]
+    pub split: String,
+    /// The data set's folder.
+    #[arg(long, default_value = "data/grounding")]
+    pub data: PathBuf,
+    /// The models folder.
+    #[arg(long, default_value = "assets/models")]
+    pub models: PathBuf,
+    /// Presets to evaluate (default: every one trained).
+    #[arg(long, value_enum)]
+    pub preset: Vec<crate::perception::grounding::NormPreset>,
+    /// Evaluate only the first N expressions.
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Timed runs of the latency measurement.
+    #[arg(long, default_value_t = 30)]
+    pub latency_runs: usize,
+    /// Print JSON instead of a Markdown table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `graspbench render`.
@@ -191,6 +313,9 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Gate(args) => commands::gate::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Render(args) => commands::render::run(&args),
+        Command::Dataset(args) => commands::dataset::run(&args),
+        Command::Train(args) => commands::train::run(&args),
+        Command::Eval(args) => commands::eval::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

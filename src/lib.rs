@@ -26,6 +26,7 @@ pub mod rng;
 pub mod geometry;
 
 pub mod assets;
+pub mod dataset;
 pub mod perception;
 pub mod robot;
 pub mod scenario;

@@ -3,5 +3,13 @@
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    // candle sizes its matmul thread pool from RAYON_NUM_THREADS, else from a physical-core
+    // count that can exceed the CPUs this process may use (oversubscribed, a training step
+    // took 2-5 times as long on the 2-core machine). Set before any thread starts.
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        let n = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+        // SAFETY: the process is still single-threaded here.
+        unsafe { std::env::set_var("RAYON_NUM_THREADS", n.to_string()) };
+    }
     graspbench::cli::run(graspbench::cli::Cli::parse())
 }

@@ -183,10 +183,18 @@ fn trial_body(
             }
             target
         }
-        Grounding::Learned => {
-            return error("grounding `learned` needs the vision-language model (issue 7), not built yet".into());
-        }
+        Grounding::Learned => match learned_target(&scene, &frame, &plan.instruction, timings) {
+            Ok(LearnedPick::Object(i)) => i,
+            Ok(LearnedPick::Nothing(detail)) => {
+                return Verdict::failure(
+                    FailureKind::NoTarget,
+                    Evidence { phase: Some("grounding".into()), detail: Some(detail), ..Default::default() },
+                );
+            }
+            Err(e) => return error(format!("grounding: {e}")),
+        },
     };
+    let true_target = scene.object_index(&plan.target).expect("the plan's target is in the scene");
 
     // Grasp detection on the target.
     let t = Instant::now();
@@ -249,5 +257,52 @@ fn trial_body(
     let execution = execute(&mut scene, &mut driver, target, &planned, settings, &mut on_step);
     timings.insert("execution".into(), ms(t));
     record.phases.extend(execution.phases);
+    if target != true_target {
+        // The grounding picked another object and the grasp went to it: whatever became of
+        // that grasp, the instruction's object was not the one grasped.
+        let picked = scene.objects[target].asset.name.clone();
+        let outcome = execution.verdict.failure.map(|f| f.name().to_string()).unwrap_or_else(|| "lifted".into());
+        let mut evidence = execution.verdict.evidence;
+        evidence.phase = Some("grounding".into());
+        evidence.detail =
+            Some(format!("grounding picked `{picked}`, not `{}`; the grasp on it: {outcome}", plan.target));
+        return Verdict::failure(FailureKind::WrongObject, evidence);
+    }
     execution.verdict
+}
+
+// --- Learned grounding (issue 7) ---
+
+/// What the learned grounding picked.
+enum LearnedPick {
+    /// The scene object under most of the predicted mask.
+    Object(usize),
+    /// Nothing: the mask is empty or lies on no object.
+    Nothing(String),
+}
+
+/// The paper's vision-language model on the observed RGB and the instruction (nothing else:
+/// rule 4). The grasp detector is the oracle for now, which needs an object rather than a mask:
+/// the object whose true segment holds most of the predicted mask is handed to it. That bridge
+/// reads the segmentation only to name the object the model picked, and goes once learned
+/// grasps (issue 8) filter their candidates by the mask itself.
+fn learned_target(
+    scene: &Scene,
+    frame: &Frame,
+    instruction: &str,
+    timings: &mut BTreeMap<String, f64>,
+) -> anyhow::Result<LearnedPick> {
+    use crate::perception::grounding::{picked_instance, shared_grounder};
+    let grounder = shared_grounder().map_err(anyhow::Error::msg)?;
+    let t = Instant::now();
+    let prediction = grounder.predict_frame(&frame.rgb, frame.width as usize, frame.height as usize, instruction)?;
+    timings.insert("grounding".into(), ms(t));
+    if prediction.mask_pixels() == 0 {
+        return Ok(LearnedPick::Nothing("the predicted mask is empty".into()));
+    }
+    let ids: Vec<u16> = scene.objects.iter().map(|o| o.instance_id).collect();
+    Ok(match picked_instance(&prediction, &frame.seg, frame.width as usize, &ids) {
+        Some(id) => LearnedPick::Object(ids.iter().position(|&i| i == id).expect("a candidate")),
+        None => LearnedPick::Nothing(format!("the predicted mask ({} px) lies on no object", prediction.mask_pixels())),
+    })
 }

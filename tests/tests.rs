@@ -6,6 +6,7 @@
 mod assets;
 mod cli;
 mod execution;
+mod grounding;
 mod robot;
 mod scenario;
 mod sensor;

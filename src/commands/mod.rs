@@ -3,11 +3,14 @@
 
 pub mod assets;
 pub mod bench;
+pub mod dataset;
+pub mod eval;
 pub mod gate;
 pub mod merge;
 pub mod render;
 pub mod run;
 pub mod settle;
 mod shard;
+pub mod train;
 
 pub use shard::resolve_shard;

@@ -32,7 +32,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         return print_plan(&harness, &selected, args.json);
     }
     if args.grounding == Grounding::Learned {
-        bail!("--grounding learned needs the vision-language model (issue 7), not built yet: use --grounding oracle");
+        // Load the grounding model before any trial, so that missing weights are bad input.
+        crate::perception::grounding::shared_grounder()
+            .map_err(|e| anyhow::anyhow!("--grounding learned needs the trained model: {e}"))?;
     }
     if args.grasps != GraspSource::Oracle {
         bail!("--grasps {} is not built yet (issues 6 and 8): use --grasps oracle", args.grasps.name());

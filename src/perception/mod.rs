@@ -1,3 +1,4 @@
 //! Perception: grounding the instruction in the image, detecting grasps, selecting one.
 
 pub mod grasp;
+pub mod grounding;

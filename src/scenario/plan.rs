@@ -113,10 +113,11 @@ pub fn make_plan(
     Ok(plans)
 }
 
-/// Samples drop poses by rejection: uniform in the region shrunk by each footprint, no two
+/// Samples drop poses by rejection (public for the data-set generator, which draws its own object
+/// sets): uniform in the region shrunk by each footprint, no two
 /// footprints closer than the minimum gap. Restarts the whole scene when one object finds no
 /// place, so that the result does not depend on a lucky order.
-fn place(
+pub fn place(
     scenario: &LoadedScenario,
     objects: &BTreeMap<String, PlanObject>,
     names: &[String],

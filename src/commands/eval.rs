@@ -1,0 +1,114 @@
+//! `graspbench eval grounding --split testA|testB [--json]`: the analogue of the paper's
+//! Table 1 for every trained preset found: TD, OS, parameters and CPU latency.
+
+use std::path::PathBuf;
+
+use serde::Serialize;
+
+use crate::cli::{EvalArgs, EvalTarget};
+use crate::dataset::grounding::GroundingSplit;
+use crate::perception::grounding::NormPreset;
+use crate::perception::grounding::batch::ClassMap;
+use crate::perception::grounding::eval::{SplitMetrics, evaluate, latency_ms};
+use crate::perception::grounding::grounder::{Grounder, ModelFile};
+
+/// One row of the table.
+#[derive(Debug, Serialize)]
+pub struct EvalRow {
+    /// The preset.
+    pub preset: String,
+    /// The split.
+    pub split: String,
+    /// The metrics.
+    pub metrics: SplitMetrics,
+    /// Parameters.
+    pub parameters: usize,
+    /// Parameters as f32 bytes, MB.
+    pub params_mb: f64,
+    /// Median CPU latency for one image and instruction, ms.
+    pub latency_ms: f64,
+    /// Threads of the CPU pool.
+    pub threads: usize,
+}
+
+/// Runs the command.
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    match args.target {
+        EvalTarget::Grounding => grounding(args),
+    }
+}
+
+fn grounding(args: &EvalArgs) -> anyhow::Result<()> {
+    let split = GroundingSplit::load(&args.data.join(&args.split))?;
+    let presets: Vec<NormPreset> = if args.preset.is_empty() {
+        [NormPreset::Dyt, NormPreset::Prenorm, NormPreset::Postnorm]
+            .into_iter()
+            .filter(|p| args.models.join(format!("grounding-{}.safetensors", p.name())).exists())
+            .collect()
+    } else {
+        args.preset.clone()
+    };
+    anyhow::ensure!(
+        !presets.is_empty(),
+        "no trained model in {} (`graspbench train grounding` writes one)",
+        args.models.display()
+    );
+    let mut rows = Vec::new();
+    for preset in presets {
+        let g = Grounder::load(&args.models, preset)?;
+        let meta: ModelFile = serde_json::from_str(&std::fs::read_to_string(
+            args.models.join(format!("grounding-{}.json", preset.name())),
+        )?)?;
+        let classes = ClassMap { names: meta.classes.clone() };
+        let metrics = evaluate(g.model(), g.tokenizer(), &classes, &split, args.limit, 32)?;
+        let weights = candle_core::safetensors::load(
+            args.models.join(format!("grounding-{}.safetensors", preset.name())),
+            &candle_core::Device::Cpu,
+        )?;
+        // The auxiliary token-class head is training-only; it is counted (it is in the file).
+        let parameters: usize = weights.values().map(|t| t.elem_count()).sum();
+        let e = split.expressions.first().ok_or_else(|| anyhow::anyhow!("the split has no expressions"))?;
+        let latency = latency_ms(g.model(), g.tokenizer(), split.image(e.image), &e.text, args.latency_runs)?;
+        rows.push(EvalRow {
+            preset: preset.name().into(),
+            split: args.split.clone(),
+            metrics,
+            parameters,
+            params_mb: parameters as f64 * 4.0 / 1e6,
+            latency_ms: latency,
+            threads: rayon::current_num_threads(),
+        });
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+        return Ok(());
+    }
+    println!("| model | norm | task | {} | params | params/MB | time/ms |", args.split);
+    println!("|---|---|---|---:|---:|---:|---:|");
+    for r in &rows {
+        let name = format!("graspbench ({})", r.preset);
+        println!(
+            "| {name} | {} | TD | {:.2} | {:.2} M | {:.2} | {:.1} |",
+            r.preset,
+            r.metrics.all.td,
+            r.parameters as f64 / 1e6,
+            r.params_mb,
+            r.latency_ms
+        );
+        println!("| | | OS | {:.2} | | | |", r.metrics.all.os);
+    }
+    println!("\n{} expressions; by kind (TD / OS %):", rows[0].metrics.all.n);
+    for r in &rows {
+        let parts: Vec<String> = r
+            .metrics
+            .by_kind
+            .iter()
+            .chain(r.metrics.by_object_split.iter())
+            .chain(r.metrics.by_phrasing.iter())
+            .map(|(k, t)| format!("{k} {:.1}/{:.1} (n {})", t.td, t.os, t.n))
+            .collect();
+        println!("- {}: {}", r.preset, parts.join(", "));
+    }
+    let _ = PathBuf::new();
+    Ok(())
+}

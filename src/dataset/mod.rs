@@ -1,0 +1,3 @@
+//! Rendered data sets for training and evaluating the learned perception.
+
+pub mod grounding;

@@ -1,0 +1,128 @@
+//! Training and evaluation batches from a data-set split: normalised images, token ids, and
+//! the labels of the losses (box, mask, the target's share of each visual token, each token's
+//! object class).
+
+use candle_core::{Device, Tensor};
+
+use super::config::GroundingConfig;
+use super::loss::Targets;
+use super::preprocess::normalise_chw;
+use super::tokenizer::TextTokenizer;
+use crate::dataset::grounding::GroundingSplit;
+
+/// A token's class is its majority object when that object covers at least this share of it.
+const CLASS_MIN_SHARE: f32 = 0.25;
+
+/// Object classes of the auxiliary loss: 0 for no object, then one per trained object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClassMap {
+    /// The trained objects' catalogue names, class `i + 1` each.
+    pub names: Vec<String>,
+}
+
+impl ClassMap {
+    /// Classes (background included).
+    pub fn len(&self) -> usize {
+        self.names.len() + 1
+    }
+
+    /// Whether there are no object classes.
+    pub fn is_empty(&self) -> bool {
+        self.names.is_empty()
+    }
+
+    /// The class of an object (0 for an object outside the map).
+    pub fn class_of(&self, name: &str) -> u32 {
+        self.names.iter().position(|n| n == name).map(|i| i as u32 + 1).unwrap_or(0)
+    }
+}
+
+/// One batch.
+pub struct Batch {
+    /// Images (batch, 3, H, W).
+    pub images: Tensor,
+    /// Token ids (batch, t).
+    pub ids: Tensor,
+    /// Token validity (batch, t).
+    pub valid: Tensor,
+    /// Labels.
+    pub targets: Targets,
+}
+
+/// Builds the batch of the expressions `indices` of `split`.
+pub fn make_batch(
+    split: &GroundingSplit,
+    indices: &[usize],
+    tokenizer: &TextTokenizer,
+    classes: &ClassMap,
+    cfg: &GroundingConfig,
+    device: &Device,
+) -> anyhow::Result<Batch> {
+    let (w, h) = (cfg.image_width, cfg.image_height);
+    let p = cfg.token_patch();
+    let (tr, tc) = cfg.token_grid();
+    let b = indices.len();
+    let mut images = Vec::with_capacity(b * 3 * w * h);
+    let mut masks = Vec::with_capacity(b * w * h);
+    let mut boxes = Vec::with_capacity(b * 4);
+    let mut coarse = Vec::with_capacity(b * tr * tc);
+    let mut token_classes = Vec::with_capacity(b * cfg.stem_grid().0 * cfg.stem_grid().1);
+    let mut texts = Vec::with_capacity(b);
+    for &i in indices {
+        let e = &split.expressions[i];
+        let scene = &split.scenes[e.image];
+        images.extend(normalise_chw(split.image(e.image)));
+        masks.extend(split.target_mask(e));
+        boxes.extend(split.target_box(e));
+        texts.push(e.text.as_str());
+        let seg = split.seg(e.image);
+        let n_obj = scene.objects.len();
+        let mut counts = vec![0u32; n_obj + 1];
+        // The target's share of each visual token.
+        for r in 0..tr {
+            for c in 0..tc {
+                let mut inside = 0u32;
+                for y in r * p..(r + 1) * p {
+                    for x in c * p..(c + 1) * p {
+                        inside += (seg[y * w + x] as usize == e.target + 1) as u32;
+                    }
+                }
+                coarse.push(inside as f32 / (p * p) as f32);
+            }
+        }
+        // The majority object of each first-stage patch.
+        let sp = cfg.stem_patch;
+        let (sr, sc) = cfg.stem_grid();
+        for r in 0..sr {
+            for c in 0..sc {
+                counts.iter_mut().for_each(|v| *v = 0);
+                for y in r * sp..(r + 1) * sp {
+                    for x in c * sp..(c + 1) * sp {
+                        counts[seg[y * w + x] as usize] += 1;
+                    }
+                }
+                let area = (sp * sp) as f32;
+                let (best, n) =
+                    counts.iter().enumerate().skip(1).max_by_key(|(_, n)| **n).map(|(k, n)| (k, *n)).unwrap_or((0, 0));
+                let class = if best > 0 && n as f32 / area >= CLASS_MIN_SHARE {
+                    classes.class_of(&scene.objects[best - 1].name)
+                } else {
+                    0
+                };
+                token_classes.push(class);
+            }
+        }
+    }
+    let (ids, valid) = tokenizer.batch(&texts, device)?;
+    Ok(Batch {
+        images: Tensor::from_vec(images, (b, 3, h, w), device)?,
+        ids,
+        valid,
+        targets: Targets {
+            boxes: Tensor::from_vec(boxes, (b, 4), device)?,
+            masks: Tensor::from_vec(masks, (b, h, w), device)?,
+            coarse: Tensor::from_vec(coarse, (b, tr * tc), device)?,
+            token_classes: Tensor::from_vec(token_classes, (b, cfg.stem_grid().0 * cfg.stem_grid().1), device)?,
+        },
+    })
+}

@@ -1,0 +1,373 @@
+//! Training the grounding model on the CPU: AdamW with warm-up and cosine decay, seeded
+//! epoch orders, a wall-time budget, checkpoints to resume from, a loss curve (CSV) and quick
+//! evaluations on part of test A along the way.
+
+use std::fs::OpenOptions;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use candle_core::{DType, Device};
+use candle_nn::{VarBuilder, VarMap};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use super::batch::{ClassMap, make_batch};
+use super::config::{GroundingConfig, NormPreset};
+use super::eval::evaluate;
+use super::loss::{LossWeights, losses};
+use super::model::GroundingModel;
+use super::optimizer::{AdamW, AdamWSettings};
+use super::tokenizer::TextTokenizer;
+use crate::dataset::grounding::GroundingSplit;
+use crate::rng::{Stream, trial_rng};
+
+/// How to train.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// The model's normalisation preset.
+    pub preset: NormPreset,
+    /// The data set's folder (`train/`, `testA/`, `tokenizer.json`).
+    pub data: PathBuf,
+    /// The folder of checkpoints, the loss curve and the state (resumed when it holds one).
+    pub work: PathBuf,
+    /// Wall-time budget in minutes (counting earlier sessions of a resumed run); the learning
+    /// rate decays over it. Exclusive with `steps`.
+    pub minutes: Option<f64>,
+    /// A fixed number of steps instead of a time budget.
+    pub steps: Option<usize>,
+    /// Expressions per step (default 16).
+    pub batch: usize,
+    /// Peak learning rate (default 8e-4).
+    pub lr: f64,
+    /// Linear warm-up steps (default 150).
+    pub warmup_steps: usize,
+    /// The seed of initialisation-independent choices (the epoch orders).
+    pub seed: u64,
+    /// Seconds between checkpoints (default 300).
+    pub checkpoint_every_s: f64,
+    /// Seconds between quick evaluations on test A (default 600; 0 for none).
+    pub eval_every_s: f64,
+    /// Expressions of test A in a quick evaluation (default 256).
+    pub eval_limit: usize,
+    /// A model configuration to use instead of the preset's (tests use tiny ones).
+    pub config: Option<GroundingConfig>,
+}
+
+impl TrainOptions {
+    /// Defaults for a preset, data and work folder.
+    pub fn new(preset: NormPreset, data: PathBuf, work: PathBuf) -> Self {
+        Self {
+            preset,
+            data,
+            work,
+            minutes: Some(55.0),
+            steps: None,
+            batch: 16,
+            lr: 8e-4,
+            warmup_steps: 150,
+            seed: 1,
+            checkpoint_every_s: 300.0,
+            eval_every_s: 600.0,
+            eval_limit: 256,
+            config: None,
+        }
+    }
+}
+
+/// What a run has done so far (`state.json` in the work folder).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainState {
+    /// The preset.
+    pub preset: NormPreset,
+    /// The model's configuration.
+    pub config: GroundingConfig,
+    /// Steps taken.
+    pub step: usize,
+    /// Epochs started (the current one included).
+    pub epoch: usize,
+    /// Position in the current epoch's order.
+    pub position: usize,
+    /// Training wall time so far, seconds.
+    pub elapsed_s: f64,
+    /// The time budget, seconds, or
+    pub budget_s: Option<f64>,
+    /// the number of steps.
+    pub total_steps: Option<usize>,
+    /// Batch size.
+    pub batch: usize,
+    /// Peak learning rate.
+    pub lr: f64,
+    /// The seed.
+    pub seed: u64,
+    /// The data set's manifest seed and size.
+    pub data: String,
+    /// Whether the run is finished.
+    pub done: bool,
+}
+
+/// The learning rate at `progress` (0..1) after `step` steps.
+pub fn learning_rate(peak: f64, step: usize, warmup: usize, progress: f64) -> f64 {
+    let warm = if warmup == 0 { 1.0 } else { ((step + 1) as f64 / warmup as f64).min(1.0) };
+    let floor = 0.05;
+    let cosine = floor + (1.0 - floor) * 0.5 * (1.0 + (std::f64::consts::PI * progress.clamp(0.0, 1.0)).cos());
+    peak * warm * cosine
+}
+
+/// The order of the expressions in an epoch.
+fn epoch_order(seed: u64, epoch: usize, n: usize) -> Vec<usize> {
+    let mut rng = trial_rng(seed, epoch as u64, Stream::Dataset);
+    let mut order: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        let j = rng.random_range(0..=i);
+        order.swap(i, j);
+    }
+    order
+}
+
+/// The classes of the auxiliary loss: the objects of the training split, in catalogue order
+/// of first appearance (sorted by name for stability).
+pub fn class_map(train: &GroundingSplit) -> ClassMap {
+    let mut names: Vec<String> = train.scenes.iter().flat_map(|s| s.objects.iter().map(|o| o.name.clone())).collect();
+    names.sort();
+    names.dedup();
+    ClassMap { names }
+}
+
+/// Files of the work folder.
+pub struct WorkFiles {
+    /// Model weights of the last checkpoint.
+    pub checkpoint: PathBuf,
+    /// Optimiser moments of the last checkpoint.
+    pub optimizer: PathBuf,
+    /// `state.json`.
+    pub state: PathBuf,
+    /// `loss.csv`.
+    pub loss: PathBuf,
+    /// `eval.csv`.
+    pub eval: PathBuf,
+    /// `classes.json`.
+    pub classes: PathBuf,
+}
+
+impl WorkFiles {
+    /// The files of a work folder.
+    pub fn in_dir(dir: &Path) -> Self {
+        Self {
+            checkpoint: dir.join("checkpoint.safetensors"),
+            optimizer: dir.join("optimizer.safetensors"),
+            state: dir.join("state.json"),
+            loss: dir.join("loss.csv"),
+            eval: dir.join("eval.csv"),
+            classes: dir.join("classes.json"),
+        }
+    }
+}
+
+/// A trained model in memory.
+pub struct Trained {
+    /// The variables.
+    pub vars: VarMap,
+    /// The model.
+    pub model: GroundingModel,
+    /// The final state.
+    pub state: TrainState,
+    /// The tokenizer used.
+    pub tokenizer_path: PathBuf,
+    /// The class map used.
+    pub classes: ClassMap,
+}
+
+fn append(path: &Path, header: &str, line: &str) -> anyhow::Result<()> {
+    let new = !path.exists();
+    let mut f = OpenOptions::new().create(true).append(true).open(path).with_context(|| path.display().to_string())?;
+    if new {
+        writeln!(f, "{header}")?;
+    }
+    writeln!(f, "{line}")?;
+    Ok(())
+}
+
+/// Trains (or resumes) a run; returns the model at its end.
+pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
+    let dev = Device::Cpu;
+    std::fs::create_dir_all(&opts.work).with_context(|| opts.work.display().to_string())?;
+    let files = WorkFiles::in_dir(&opts.work);
+    let tokenizer_path = opts.data.join("tokenizer.json");
+    let train = GroundingSplit::load(&opts.data.join("train"))?;
+    anyhow::ensure!(!train.expressions.is_empty(), "{}: the training split has no expressions", opts.data.display());
+    let test_a = GroundingSplit::load(&opts.data.join("testA")).ok();
+    let classes = class_map(&train);
+    std::fs::write(&files.classes, serde_json::to_string_pretty(&classes.names)?)?;
+    let probe = TextTokenizer::load(&tokenizer_path, 64)?;
+    let mut cfg = match &opts.config {
+        Some(c) => c.clone(),
+        None => GroundingConfig::preset(opts.preset, probe.vocab_size(), classes.len()),
+    };
+    cfg.vocab_size = probe.vocab_size();
+    cfg.aux_classes = classes.len();
+    let tokenizer = TextTokenizer::load(&tokenizer_path, cfg.max_tokens)?;
+    let manifest = std::fs::read_to_string(opts.data.join("manifest.json")).unwrap_or_default();
+    let data_id = serde_json::from_str::<serde_json::Value>(&manifest)
+        .map(|m| format!("seed {} size {}", m["seed"], m["size"].as_str().unwrap_or("?")))
+        .unwrap_or_else(|_| "unknown".into());
+
+    let vars = VarMap::new();
+    let vb = VarBuilder::from_varmap(&vars, DType::F32, &dev);
+    let model = GroundingModel::load(vb, &cfg)?;
+    let mut optimizer = AdamW::new(&vars, AdamWSettings::default())?;
+    let mut state = if files.state.exists() && files.checkpoint.exists() {
+        let state: TrainState = serde_json::from_str(&std::fs::read_to_string(&files.state)?)
+            .with_context(|| format!("reading {}", files.state.display()))?;
+        anyhow::ensure!(
+            state.config == cfg,
+            "{} was written for another model configuration: remove the folder to start afresh",
+            files.state.display()
+        );
+        let mut vars_mut = vars.clone();
+        vars_mut.load(&files.checkpoint).with_context(|| files.checkpoint.display().to_string())?;
+        optimizer.load(&files.optimizer, state.step)?;
+        eprintln!("resuming {} at step {} ({:.0} s trained)", opts.work.display(), state.step, state.elapsed_s);
+        state
+    } else {
+        TrainState {
+            preset: opts.preset,
+            config: cfg.clone(),
+            step: 0,
+            epoch: 0,
+            position: 0,
+            elapsed_s: 0.0,
+            budget_s: if opts.steps.is_some() { None } else { opts.minutes.map(|m| m * 60.0) },
+            total_steps: opts.steps,
+            batch: opts.batch,
+            lr: opts.lr,
+            seed: opts.seed,
+            data: data_id,
+            done: false,
+        }
+    };
+    let n = train.expressions.len();
+    let mut order = epoch_order(state.seed, state.epoch, n);
+    let weights = LossWeights::default();
+    let session = Instant::now();
+    let base_elapsed = state.elapsed_s;
+    let mut last_checkpoint = Instant::now();
+    let mut last_eval = Instant::now();
+    let progress_of = |state: &TrainState, elapsed: f64| match (state.total_steps, state.budget_s) {
+        (Some(t), _) => state.step as f64 / t.max(1) as f64,
+        (None, Some(b)) => elapsed / b.max(1.0),
+        (None, None) => 1.0,
+    };
+    let save = |state: &TrainState, optimizer: &AdamW| -> anyhow::Result<()> {
+        vars.save(&files.checkpoint)?;
+        optimizer.save(&files.optimizer)?;
+        std::fs::write(&files.state, serde_json::to_string_pretty(state)?)?;
+        Ok(())
+    };
+    let loss_header = "step,epoch,elapsed_s,lr,total,l1,giou,focal,dice,coarse,token_class,grad_norm";
+    let mut window = [0f64; 7];
+    let mut window_n = 0;
+    while !state.done {
+        let elapsed = base_elapsed + session.elapsed().as_secs_f64();
+        let progress = progress_of(&state, elapsed);
+        if progress >= 1.0 {
+            state.done = true;
+            break;
+        }
+        if state.position + state.batch > n {
+            state.epoch += 1;
+            state.position = 0;
+            order = epoch_order(state.seed, state.epoch, n);
+        }
+        let idx = &order[state.position..state.position + state.batch.min(n)];
+        let batch = make_batch(&train, idx, &tokenizer, &classes, &cfg, &dev)?;
+        let out = model.forward(&batch.images, &batch.ids, &batch.valid)?;
+        let l = losses(&out, &batch.targets, &weights)?;
+        let lr = learning_rate(state.lr, state.step, opts.warmup_steps, progress);
+        let grads = l.total.backward()?;
+        let grad_norm = optimizer.step(&grads, lr)?;
+        state.step += 1;
+        state.position += state.batch.min(n);
+        state.elapsed_s = base_elapsed + session.elapsed().as_secs_f64();
+        let total = l.total.to_scalar::<f32>()? as f64;
+        window[0] += total;
+        for (k, t) in l.terms.iter().enumerate() {
+            window[k + 1] += *t as f64;
+        }
+        window_n += 1;
+        if state.step % 10 == 0 || state.step == 1 {
+            let avg: Vec<String> = window.iter().map(|v| format!("{:.5}", v / window_n as f64)).collect();
+            append(
+                &files.loss,
+                loss_header,
+                &format!(
+                    "{},{},{:.1},{:.6},{},{:.3}",
+                    state.step,
+                    state.epoch,
+                    state.elapsed_s,
+                    lr,
+                    avg.join(","),
+                    grad_norm
+                ),
+            )?;
+            eprintln!(
+                "step {} epoch {} {:.0} s lr {:.2e} loss {:.4} (l1 {:.3} giou {:.3} focal {:.4} dice {:.3} coarse {:.3} cls {:.3})",
+                state.step,
+                state.epoch,
+                state.elapsed_s,
+                lr,
+                window[0] / window_n as f64,
+                window[1] / window_n as f64,
+                window[2] / window_n as f64,
+                window[3] / window_n as f64,
+                window[4] / window_n as f64,
+                window[5] / window_n as f64,
+                window[6] / window_n as f64,
+            );
+            window = [0.0; 7];
+            window_n = 0;
+        }
+        if last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_every_s {
+            save(&state, &optimizer)?;
+            last_checkpoint = Instant::now();
+        }
+        if opts.eval_every_s > 0.0 && last_eval.elapsed().as_secs_f64() >= opts.eval_every_s {
+            if let Some(a) = &test_a {
+                let m = evaluate(&model, &tokenizer, &classes, a, Some(opts.eval_limit), 32)?;
+                eprintln!(
+                    "eval at step {}: testA[..{}] TD {:.1} % OS {:.1} %",
+                    state.step, opts.eval_limit, m.all.td, m.all.os
+                );
+                append(
+                    &files.eval,
+                    "step,elapsed_s,expressions,td,os",
+                    &format!("{},{:.1},{},{:.2},{:.2}", state.step, state.elapsed_s, m.all.n, m.all.td, m.all.os),
+                )?;
+            }
+            last_eval = Instant::now();
+        }
+    }
+    save(&state, &optimizer)?;
+    Ok(Trained { vars, model, state, tokenizer_path, classes })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn learning_rate_warms_up_and_decays() {
+        assert!(learning_rate(1.0, 0, 10, 0.0) < 0.2);
+        assert!((learning_rate(1.0, 20, 10, 0.0) - 1.0).abs() < 1e-9);
+        assert!((learning_rate(1.0, 20, 10, 1.0) - 0.05).abs() < 1e-9);
+    }
+
+    #[test]
+    fn epoch_orders_are_permutations() {
+        let mut o = epoch_order(3, 1, 50);
+        assert_ne!(o, (0..50).collect::<Vec<_>>());
+        o.sort_unstable();
+        assert_eq!(o, (0..50).collect::<Vec<_>>());
+    }
+}
