@@ -125,6 +125,10 @@ pub struct TrainArgs {
     /// The seed of the epoch orders.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Initial gamma of the DyT after each hybrid block's FFN sum (1 as the DyT paper; 2 keeps
+    /// the residual stream at unit gain).
+    #[arg(long, default_value_t = 1.0)]
+    pub dyt_gamma: f64,
 }
 
 /// What `graspbench eval` evaluates.

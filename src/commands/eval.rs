@@ -1,8 +1,6 @@
 //! `graspbench eval grounding --split testA|testB [--json]`: the analogue of the paper's
 //! Table 1 for every trained preset found: TD, OS, parameters and CPU latency.
 
-use std::path::PathBuf;
-
 use serde::Serialize;
 
 use crate::cli::{EvalArgs, EvalTarget};
@@ -97,6 +95,13 @@ fn grounding(args: &EvalArgs) -> anyhow::Result<()> {
         );
         println!("| | | OS | {:.2} | | | |", r.metrics.all.os);
     }
+    println!();
+    for r in &rows {
+        println!(
+            "{}: TD of the predicted mask's bounding box instead of the box head's: {:.2} %",
+            r.preset, r.metrics.all.td_mask_box
+        );
+    }
     println!("\n{} expressions; by kind (TD / OS %):", rows[0].metrics.all.n);
     for r in &rows {
         let parts: Vec<String> = r
@@ -109,6 +114,5 @@ fn grounding(args: &EvalArgs) -> anyhow::Result<()> {
             .collect();
         println!("- {}: {}", r.preset, parts.join(", "));
     }
-    let _ = PathBuf::new();
     Ok(())
 }

@@ -26,6 +26,9 @@ fn grounding(args: &TrainArgs) -> anyhow::Result<()> {
     opts.batch = args.batch;
     opts.lr = args.lr;
     opts.seed = args.seed;
+    let mut cfg = crate::perception::grounding::GroundingConfig::preset(args.preset, 0, 0);
+    cfg.dyt_gamma_init = args.dyt_gamma;
+    opts.config = Some(cfg);
     let trained = train(&opts)?;
     std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
     let stem = format!("grounding-{}", args.preset.name());

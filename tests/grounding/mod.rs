@@ -126,7 +126,7 @@ fn saved_and_loaded_weights_give_identical_outputs() {
 
 #[test]
 fn dyt_equals_gamma_tanh_alpha_x_plus_beta() {
-    let map = VarMap::new();
+    let mut map = VarMap::new();
     let vb = VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu);
     let dyt = DynamicTanh::load(vb.pp("n"), 3, 0.5).unwrap();
     map.set_one("n.gamma", Tensor::new(&[2.0f32, -1.0, 0.5], &Device::Cpu).unwrap()).unwrap();
@@ -151,7 +151,7 @@ fn hybrid_dyt_block_equals_the_hand_computed_value() {
     cfg.d_model = 2;
     cfg.heads = 1;
     cfg.ffn_dim = 2;
-    let map = VarMap::new();
+    let mut map = VarMap::new();
     let vb = VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu);
     let layer = EncoderLayer::load(vb.pp("l"), &cfg).unwrap();
     let dev = Device::Cpu;

@@ -67,6 +67,21 @@ pub struct GroundingConfig {
     pub aux_classes: usize,
     /// Initial value of DyT's scalar alpha (default: 0.5).
     pub dyt_alpha_init: f64,
+    /// Initial value of DyT's per-channel gamma (default: 1, as the DyT paper). In the hybrid
+    /// block DyT sits on the residual stream after the FFN sum, where `gamma * alpha = 0.5`
+    /// halves the stream at every layer; `1 / alpha` (2) keeps it at unit gain.
+    #[serde(default = "one")]
+    pub dyt_gamma_init: f64,
+    /// Whether the query encoder pools the text encoder's output as well as the text positions
+    /// of the visual-language encoding (a short path from the words to the query, which made
+    /// the binding of words to objects much faster to learn here) (default: false in files
+    /// written before it existed; true in the presets).
+    #[serde(default)]
+    pub query_from_text_encoder: bool,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl GroundingConfig {
@@ -90,6 +105,8 @@ impl GroundingConfig {
             pixel_dim: 16,
             aux_classes,
             dyt_alpha_init: 0.5,
+            dyt_gamma_init: 1.0,
+            query_from_text_encoder: true,
         }
     }
 
@@ -118,6 +135,8 @@ impl GroundingConfig {
             pixel_dim: 8,
             aux_classes: 4,
             dyt_alpha_init: 0.5,
+            dyt_gamma_init: 1.0,
+            query_from_text_encoder: true,
         }
     }
 

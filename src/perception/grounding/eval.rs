@@ -44,20 +44,41 @@ pub struct Tally {
     pub td: f64,
     /// Mean mask IoU, percent.
     pub os: f64,
+    /// Box accuracy at IoU >= 0.5 of the predicted mask's bounding box instead of the box
+    /// head's, percent (a cross-check of the two heads).
+    pub td_mask_box: f64,
     #[serde(skip)]
     hits: usize,
+    #[serde(skip)]
+    mask_box_hits: usize,
     #[serde(skip)]
     iou_sum: f64,
 }
 
 impl Tally {
-    fn add(&mut self, hit: bool, iou: f32) {
+    fn add(&mut self, hit: bool, mask_box_hit: bool, iou: f32) {
         self.n += 1;
         self.hits += hit as usize;
+        self.mask_box_hits += mask_box_hit as usize;
         self.iou_sum += iou as f64;
         self.td = 100.0 * self.hits as f64 / self.n as f64;
+        self.td_mask_box = 100.0 * self.mask_box_hits as f64 / self.n as f64;
         self.os = 100.0 * self.iou_sum / self.n as f64;
     }
+}
+
+/// The bounding box `[x0, y0, x1, y1]` (pixels, exclusive ends) of the positive logits of a
+/// row-major `width`-wide mask; `None` when it is empty.
+pub fn mask_box(logits: &[f32], width: usize) -> Option<[f32; 4]> {
+    let mut b: Option<[usize; 4]> = None;
+    for (i, _) in logits.iter().enumerate().filter(|(_, l)| **l > 0.0) {
+        let (x, y) = (i % width, i / width);
+        b = Some(match b {
+            None => [x, y, x + 1, y + 1],
+            Some(b) => [b[0].min(x), b[1].min(y), b[2].max(x + 1), b[3].max(y + 1)],
+        });
+    }
+    b.map(|b| b.map(|v| v as f32))
 }
 
 /// The metrics of one split.
@@ -98,13 +119,15 @@ pub fn evaluate(
         for (k, &i) in idx.iter().enumerate() {
             let e = &split.expressions[i];
             let scale = |v: &[f32]| [v[0] * w, v[1] * h, v[2] * w, v[3] * h];
-            let hit = box_iou(scale(&boxes[k]), scale(&true_boxes[k])) >= 0.5;
+            let truth_box = scale(&true_boxes[k]);
+            let hit = box_iou(scale(&boxes[k]), truth_box) >= 0.5;
+            let mask_hit = mask_box(&logits[k], cfg.image_width).is_some_and(|b| box_iou(b, truth_box) >= 0.5);
             let iou = mask_iou(&logits[k], &truth[k]);
-            m.all.add(hit, iou);
-            m.by_kind.entry(e.kind.name().to_string()).or_default().add(hit, iou);
-            m.by_object_split.entry(e.object_split.clone()).or_default().add(hit, iou);
+            m.all.add(hit, mask_hit, iou);
+            m.by_kind.entry(e.kind.name().to_string()).or_default().add(hit, mask_hit, iou);
+            m.by_object_split.entry(e.object_split.clone()).or_default().add(hit, mask_hit, iou);
             let phrasing = if e.held_out_phrasing { "held_out" } else { "seen" };
-            m.by_phrasing.entry(phrasing.to_string()).or_default().add(hit, iou);
+            m.by_phrasing.entry(phrasing.to_string()).or_default().add(hit, mask_hit, iou);
         }
     }
     Ok(m)
@@ -152,5 +175,7 @@ mod tests {
         assert_eq!(box_iou([0.0, 0.0, 1.0, 1.0], [2.0, 2.0, 3.0, 3.0]), 0.0);
         assert!((mask_iou(&[1.0, 1.0, -1.0, -1.0], &[1.0, 0.0, 0.0, 0.0]) - 0.5).abs() < 1e-6);
         assert_eq!(mask_iou(&[-1.0], &[0.0]), 1.0);
+        assert_eq!(mask_box(&[-1.0, 1.0, -1.0, -1.0, 1.0, -1.0], 3), Some([1.0, 0.0, 2.0, 2.0]));
+        assert_eq!(mask_box(&[-1.0; 4], 2), None);
     }
 }

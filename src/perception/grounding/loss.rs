@@ -21,11 +21,15 @@ pub struct LossWeights {
     pub coarse: f64,
     /// Cross-entropy of the token classes.
     pub token_class: f64,
+    /// Cross-entropy of the coarse map as a distribution over the visual tokens against the
+    /// target's share of each (a direct "which token" signal; the BCE alone is weak with one or
+    /// two positive tokens in 48).
+    pub coarse_ce: f64,
 }
 
 impl Default for LossWeights {
     fn default() -> Self {
-        Self { l1: 5.0, giou: 2.0, focal: 20.0, dice: 1.0, coarse: 1.0, token_class: 0.5 }
+        Self { l1: 5.0, giou: 2.0, focal: 20.0, dice: 1.0, coarse: 1.0, token_class: 0.5, coarse_ce: 1.0 }
     }
 }
 
@@ -45,8 +49,8 @@ pub struct Targets {
 pub struct Losses {
     /// The weighted sum.
     pub total: Tensor,
-    /// Terms as numbers: l1, giou, focal, dice, coarse, token_class.
-    pub terms: [f32; 6],
+    /// Terms as numbers: l1, giou, focal, dice, coarse, token_class, coarse_ce.
+    pub terms: [f32; 7],
 }
 
 /// Generalized IoU loss `1 - GIoU`, mean over the batch (equation 6), boxes as xyxy.
@@ -109,6 +113,15 @@ pub fn token_cross_entropy(logits: &Tensor, classes: &Tensor) -> Result<Tensor> 
     picked.neg()?.mean_all()
 }
 
+/// Cross-entropy of logits (batch, n) taken as a softmax over n against a target distribution
+/// proportional to `share` (batch, n); a row with no share counts zero.
+pub fn distribution_cross_entropy(logits: &Tensor, share: &Tensor) -> Result<Tensor> {
+    let total = share.sum_keepdim(1)?;
+    let p = share.broadcast_div(&(&total + 1e-6)?)?;
+    let logp = candle_nn::ops::log_softmax(logits, D::Minus1)?;
+    (p * logp)?.sum(1)?.neg()?.mean_all()
+}
+
 /// The weighted sum of every term.
 pub fn losses(out: &GroundingOutput, t: &Targets, w: &LossWeights) -> Result<Losses> {
     let l1 = l1_loss(&out.boxes, &t.boxes)?;
@@ -117,11 +130,16 @@ pub fn losses(out: &GroundingOutput, t: &Targets, w: &LossWeights) -> Result<Los
     let dice = dice_loss(&out.mask_logits, &t.masks)?;
     let coarse = bce_with_logits(&out.coarse_logits, &t.coarse)?;
     let token_class = token_cross_entropy(&out.token_class_logits, &t.token_classes)?;
-    let total = ((((((&l1 * w.l1)? + (&giou * w.giou)?)? + (&focal * w.focal)?)? + (&dice * w.dice)?)?
+    let coarse_ce = distribution_cross_entropy(&out.coarse_logits, &t.coarse)?;
+    let total = (((((((&l1 * w.l1)? + (&giou * w.giou)?)? + (&focal * w.focal)?)? + (&dice * w.dice)?)?
         + (&coarse * w.coarse)?)?
-        + (&token_class * w.token_class)?)?;
+        + (&token_class * w.token_class)?)?
+        + (&coarse_ce * w.coarse_ce)?)?;
     let v = |x: &Tensor| x.to_scalar::<f32>();
-    Ok(Losses { terms: [v(&l1)?, v(&giou)?, v(&focal)?, v(&dice)?, v(&coarse)?, v(&token_class)?], total })
+    Ok(Losses {
+        terms: [v(&l1)?, v(&giou)?, v(&focal)?, v(&dice)?, v(&coarse)?, v(&token_class)?, v(&coarse_ce)?],
+        total,
+    })
 }
 
 #[cfg(test)]

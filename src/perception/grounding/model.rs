@@ -86,7 +86,13 @@ impl GroundingModel {
         let encoded = self.vl.forward(&joint, &joint_bias)?;
         let visual = encoded.narrow(1, 0, nv)?;
         let text_enc = encoded.narrow(1, nv, t)?;
-        let query = self.query_encoder.forward(&text_enc, &valid.affine(1e9, -1e9)?)?;
+        let text_bias_flat = valid.affine(1e9, -1e9)?;
+        let query = if self.cfg.query_from_text_encoder {
+            let both = Tensor::cat(&[&text_enc, &text], 1)?;
+            self.query_encoder.forward(&both, &Tensor::cat(&[&text_bias_flat, &text_bias_flat], 1)?)?
+        } else {
+            self.query_encoder.forward(&text_enc, &text_bias_flat)?
+        };
         let query = self.query_decoder.forward(&query, &encoded, &joint_bias)?;
         let coarse_logits = self.coarse.forward(&query, &visual)?;
         let boxes = self.box_head.forward(&query, &coarse_logits)?;

@@ -42,10 +42,15 @@ pub struct DynamicTanh {
 }
 
 impl DynamicTanh {
-    /// Loads `alpha`, `gamma` and `beta` of width `dim`.
+    /// Loads `alpha`, `gamma` and `beta` of width `dim` (gamma initialised to 1).
     pub fn load(vb: VarBuilder, dim: usize, alpha_init: f64) -> Result<Self> {
+        Self::load_with_gamma(vb, dim, alpha_init, 1.0)
+    }
+
+    /// Loads `alpha`, `gamma` (initialised to `gamma_init`) and `beta` of width `dim`.
+    pub fn load_with_gamma(vb: VarBuilder, dim: usize, alpha_init: f64, gamma_init: f64) -> Result<Self> {
         let alpha = vb.get_with_hints(1, "alpha", Init::Const(alpha_init))?;
-        let gamma = vb.get_with_hints(dim, "gamma", Init::Const(1.0))?;
+        let gamma = vb.get_with_hints(dim, "gamma", Init::Const(gamma_init))?;
         let beta = vb.get_with_hints(dim, "beta", Init::Const(0.0))?;
         Ok(Self { alpha, gamma, beta })
     }

@@ -265,8 +265,8 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         std::fs::write(&files.state, serde_json::to_string_pretty(state)?)?;
         Ok(())
     };
-    let loss_header = "step,epoch,elapsed_s,lr,total,l1,giou,focal,dice,coarse,token_class,grad_norm";
-    let mut window = [0f64; 7];
+    let loss_header = "step,epoch,elapsed_s,lr,total,l1,giou,focal,dice,coarse,token_class,coarse_ce,grad_norm";
+    let mut window = [0f64; 8];
     let mut window_n = 0;
     while !state.done {
         let elapsed = base_elapsed + session.elapsed().as_secs_f64();
@@ -312,7 +312,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
                 ),
             )?;
             eprintln!(
-                "step {} epoch {} {:.0} s lr {:.2e} loss {:.4} (l1 {:.3} giou {:.3} focal {:.4} dice {:.3} coarse {:.3} cls {:.3})",
+                "step {} epoch {} {:.0} s lr {:.2e} loss {:.4} (l1 {:.3} giou {:.3} focal {:.4} dice {:.3} coarse {:.3} cls {:.3} where {:.3})",
                 state.step,
                 state.epoch,
                 state.elapsed_s,
@@ -324,8 +324,9 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
                 window[4] / window_n as f64,
                 window[5] / window_n as f64,
                 window[6] / window_n as f64,
+                window[7] / window_n as f64,
             );
-            window = [0.0; 7];
+            window = [0.0; 8];
             window_n = 0;
         }
         if last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_every_s {

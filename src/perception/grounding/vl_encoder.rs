@@ -6,7 +6,7 @@ use candle_nn::{Module, VarBuilder};
 
 use super::attention::{FeedForward, MultiHeadAttention};
 use super::config::{GroundingConfig, NormPreset};
-use super::norm::Norm;
+use super::norm::{DynamicTanh, Norm};
 
 /// One encoder layer.
 ///
@@ -31,7 +31,7 @@ impl EncoderLayer {
             NormPreset::Dyt => (
                 MultiHeadAttention::load(vb.pp("attention"), d, cfg.heads, Some(Some(cfg.dyt_alpha_init)))?,
                 None,
-                Norm::load(vb.pp("ffn_norm"), d, Some(cfg.dyt_alpha_init))?,
+                Norm::Dyt(DynamicTanh::load_with_gamma(vb.pp("ffn_norm"), d, cfg.dyt_alpha_init, cfg.dyt_gamma_init)?),
             ),
             NormPreset::Prenorm | NormPreset::Postnorm => (
                 MultiHeadAttention::load(vb.pp("attention"), d, cfg.heads, None)?,
