@@ -53,7 +53,7 @@ fn toy(cfg: &GroundingConfig) -> Toy {
             boxes: Tensor::from_vec(boxes, (2, 4), &dev).unwrap(),
             masks: Tensor::from_vec(masks, (2, h, w), &dev).unwrap(),
             coarse: Tensor::zeros((2, tr * tc), DType::F32, &dev).unwrap(),
-            token_classes: Tensor::zeros((2, tr * tc), DType::U32, &dev).unwrap(),
+            token_classes: Tensor::zeros((2, cfg.stem_grid().0 * cfg.stem_grid().1), DType::U32, &dev).unwrap(),
         },
     }
 }
