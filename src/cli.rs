@@ -129,6 +129,14 @@ pub struct TrainArgs {
     /// the residual stream at unit gain).
     #[arg(long, default_value_t = 1.0)]
     pub dyt_gamma: f64,
+    /// Train on the first N expressions of the training split only (a diagnostic: a model
+    /// that cannot overfit a few dozen examples has a bug).
+    #[arg(long)]
+    pub train_limit: Option<usize>,
+    /// CPU threads of candle's pools (default: 1; on the shared 2-core machine one thread
+    /// trained 2-3 times as fast as two, see `main.rs`).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
 }
 
 /// What `graspbench eval` evaluates.

@@ -3,6 +3,19 @@
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
+    let cli = graspbench::cli::Cli::parse();
+    // `train --threads N` sizes candle's pools (candle 0.11 reads CANDLE_NUM_THREADS for its
+    // elementwise barrier pool and RAYON_NUM_THREADS for matmuls, once, at first use). On the
+    // shared 2-core machine one thread trained 2-3 times faster than two: the pool's main
+    // thread spins on workers that other processes have descheduled.
+    if let graspbench::cli::Command::Train(args) = &cli.command {
+        let n = args.threads.to_string();
+        // SAFETY: the process is still single-threaded here.
+        unsafe {
+            std::env::set_var("CANDLE_NUM_THREADS", &n);
+            std::env::set_var("RAYON_NUM_THREADS", &n);
+        }
+    }
     // candle sizes its matmul thread pool from RAYON_NUM_THREADS, else from a physical-core
     // count that can exceed the CPUs this process may use (oversubscribed, a training step
     // took 2-5 times as long on the 2-core machine). Set before any thread starts.
@@ -11,5 +24,5 @@ fn main() -> std::process::ExitCode {
         // SAFETY: the process is still single-threaded here.
         unsafe { std::env::set_var("RAYON_NUM_THREADS", n.to_string()) };
     }
-    graspbench::cli::run(graspbench::cli::Cli::parse())
+    graspbench::cli::run(cli)
 }

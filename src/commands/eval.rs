@@ -98,8 +98,8 @@ fn grounding(args: &EvalArgs) -> anyhow::Result<()> {
     println!();
     for r in &rows {
         println!(
-            "{}: TD of the predicted mask's bounding box instead of the box head's: {:.2} %",
-            r.preset, r.metrics.all.td_mask_box
+            "{}: TD and OS use the mask (the component around its strongest pixel) and its bounding box; the box head's own TD {:.2} %, the whole mask's OS {:.2} %",
+            r.preset, r.metrics.all.td_box_head, r.metrics.all.os_raw
         );
     }
     println!("\n{} expressions; by kind (TD / OS %):", rows[0].metrics.all.n);

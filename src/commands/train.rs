@@ -3,6 +3,7 @@
 //! their configuration and the tokenizer into the models folder.
 
 use anyhow::Context;
+use serde::Serialize;
 
 use crate::cli::{TrainArgs, TrainTarget};
 use crate::perception::grounding::grounder::ModelFile;
@@ -13,6 +14,39 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
     match args.target {
         TrainTarget::Grounding => grounding(args),
     }
+}
+
+/// How shipped weights were made (`grounding-PRESET.provenance.json` beside them).
+#[derive(Debug, Serialize)]
+struct Provenance {
+    /// The command line.
+    command: String,
+    /// The data set (its manifest's seed and size).
+    data: String,
+    /// The seed of the epoch orders.
+    seed: u64,
+    /// Optimiser steps.
+    steps: usize,
+    /// Passes over the training expressions (steps x batch / expressions).
+    epochs: f64,
+    /// Expressions per step.
+    batch: usize,
+    /// Training wall time, seconds (all sessions of a resumed run).
+    wall_s: f64,
+    /// CPU threads of candle's pools.
+    threads: usize,
+    /// The machine's 1-minute load average when training started and ended (other jobs share
+    /// the 2 cores: above 2 means this run got less than both).
+    load_average_start: Option<f64>,
+    /// See `load_average_start`.
+    load_average_end: Option<f64>,
+    /// The harness version.
+    harness_version: String,
+}
+
+/// The 1-minute load average (Linux), if readable.
+fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg").ok()?.split_whitespace().next()?.parse().ok()
 }
 
 fn grounding(args: &TrainArgs) -> anyhow::Result<()> {
@@ -26,9 +60,11 @@ fn grounding(args: &TrainArgs) -> anyhow::Result<()> {
     opts.batch = args.batch;
     opts.lr = args.lr;
     opts.seed = args.seed;
+    opts.train_limit = args.train_limit;
     let mut cfg = crate::perception::grounding::GroundingConfig::preset(args.preset, 0, 0);
     cfg.dyt_gamma_init = args.dyt_gamma;
     opts.config = Some(cfg);
+    let load_start = load_average();
     let trained = train(&opts)?;
     std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
     let stem = format!("grounding-{}", args.preset.name());
@@ -42,7 +78,21 @@ fn grounding(args: &TrainArgs) -> anyhow::Result<()> {
             .with_context(|| format!("copying {} to {}", trained.tokenizer_path.display(), tokenizer.display()))?;
     }
     let s = &trained.state;
-    std::fs::copy(&work.join("state.json"), args.out.join(format!("{stem}.state.json")))?;
+    std::fs::copy(work.join("state.json"), args.out.join(format!("{stem}.state.json")))?;
+    let provenance = Provenance {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        data: s.data.clone(),
+        seed: s.seed,
+        steps: s.step,
+        epochs: s.step as f64 * s.batch as f64 / trained.train_expressions.max(1) as f64,
+        batch: s.batch,
+        wall_s: s.elapsed_s,
+        threads: args.threads,
+        load_average_start: load_start,
+        load_average_end: load_average(),
+        harness_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    std::fs::write(args.out.join(format!("{stem}.provenance.json")), serde_json::to_string_pretty(&provenance)?)?;
     println!(
         "trained {}: {} steps, {} epochs started, {:.1} min; wrote {} (loss curve: {})",
         args.preset.name(),

@@ -54,6 +54,8 @@ fn toy(cfg: &GroundingConfig) -> Toy {
             masks: Tensor::from_vec(masks, (2, h, w), &dev).unwrap(),
             coarse: Tensor::zeros((2, tr * tc), DType::F32, &dev).unwrap(),
             token_classes: Tensor::zeros((2, cfg.stem_grid().0 * cfg.stem_grid().1), DType::U32, &dev).unwrap(),
+            visual_classes: Tensor::zeros((2, tr * tc), DType::U32, &dev).unwrap(),
+            query_classes: Tensor::new(&[1u32, 2], &dev).unwrap(),
         },
     }
 }

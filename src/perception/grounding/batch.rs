@@ -1,6 +1,6 @@
 //! Training and evaluation batches from a data-set split: normalised images, token ids, and
-//! the labels of the losses (box, mask, the target's share of each visual token, each token's
-//! object class).
+//! the labels of the losses (box, mask, the target's share of each visual token, each
+//! first-stage patch's and each visual token's object class, the class of the object meant).
 
 use candle_core::{Device, Tensor};
 
@@ -67,6 +67,8 @@ pub fn make_batch(
     let mut boxes = Vec::with_capacity(b * 4);
     let mut coarse = Vec::with_capacity(b * tr * tc);
     let mut token_classes = Vec::with_capacity(b * cfg.stem_grid().0 * cfg.stem_grid().1);
+    let mut visual_classes = Vec::with_capacity(b * tr * tc);
+    let mut query_classes = Vec::with_capacity(b);
     let mut texts = Vec::with_capacity(b);
     for &i in indices {
         let e = &split.expressions[i];
@@ -78,6 +80,23 @@ pub fn make_batch(
         let seg = split.seg(e.image);
         let n_obj = scene.objects.len();
         let mut counts = vec![0u32; n_obj + 1];
+        query_classes.push(classes.class_of(&scene.objects[e.target].name));
+        let majority = |x0: usize, y0: usize, side: usize, counts: &mut [u32]| {
+            counts.iter_mut().for_each(|v| *v = 0);
+            for y in y0..y0 + side {
+                for x in x0..x0 + side {
+                    counts[seg[y * w + x] as usize] += 1;
+                }
+            }
+            let area = (side * side) as f32;
+            let (best, n) =
+                counts.iter().enumerate().skip(1).max_by_key(|(_, n)| **n).map(|(k, n)| (k, *n)).unwrap_or((0, 0));
+            if best > 0 && n as f32 / area >= CLASS_MIN_SHARE {
+                classes.class_of(&scene.objects[best - 1].name)
+            } else {
+                0
+            }
+        };
         // The target's share of each visual token.
         for r in 0..tr {
             for c in 0..tc {
@@ -95,21 +114,12 @@ pub fn make_batch(
         let (sr, sc) = cfg.stem_grid();
         for r in 0..sr {
             for c in 0..sc {
-                counts.iter_mut().for_each(|v| *v = 0);
-                for y in r * sp..(r + 1) * sp {
-                    for x in c * sp..(c + 1) * sp {
-                        counts[seg[y * w + x] as usize] += 1;
-                    }
-                }
-                let area = (sp * sp) as f32;
-                let (best, n) =
-                    counts.iter().enumerate().skip(1).max_by_key(|(_, n)| **n).map(|(k, n)| (k, *n)).unwrap_or((0, 0));
-                let class = if best > 0 && n as f32 / area >= CLASS_MIN_SHARE {
-                    classes.class_of(&scene.objects[best - 1].name)
-                } else {
-                    0
-                };
-                token_classes.push(class);
+                token_classes.push(majority(c * sp, r * sp, sp, &mut counts));
+            }
+        }
+        for r in 0..tr {
+            for c in 0..tc {
+                visual_classes.push(majority(c * p, r * p, p, &mut counts));
             }
         }
     }
@@ -123,6 +133,8 @@ pub fn make_batch(
             masks: Tensor::from_vec(masks, (b, h, w), device)?,
             coarse: Tensor::from_vec(coarse, (b, tr * tc), device)?,
             token_classes: Tensor::from_vec(token_classes, (b, cfg.stem_grid().0 * cfg.stem_grid().1), device)?,
+            visual_classes: Tensor::from_vec(visual_classes, (b, tr * tc), device)?,
+            query_classes: Tensor::from_vec(query_classes, b, device)?,
         },
     })
 }

@@ -39,7 +39,7 @@ pub struct GroundingConfig {
     pub image_width: usize,
     /// Input image height, pixels (default: 120).
     pub image_height: usize,
-    /// Side of the first stage's patches, pixels (default: 10).
+    /// Side of the first stage's patches, pixels (default: 10; visual tokens are twice that).
     pub stem_patch: usize,
     /// Channels of the first stage (default: 64).
     pub stem_dim: usize,
@@ -78,6 +78,15 @@ pub struct GroundingConfig {
     /// written before it existed; true in the presets).
     #[serde(default)]
     pub query_from_text_encoder: bool,
+    /// Whether the coarse map adds a category-match term: `log sum_c P(token i is c)
+    /// P(the query means c)`, from the class heads on the encoded visual tokens and on the
+    /// decoded query (trained by their own cross-entropies). Without it the query-token
+    /// similarity sat on a plateau (the model found objects but not which one); with it the
+    /// binding of words to objects is a product of two easy classifiers, and the similarity is
+    /// left to sort out what categories cannot (left / right, next to, the second) (default:
+    /// false in files written before it existed; true in the presets).
+    #[serde(default)]
+    pub class_match: bool,
 }
 
 fn one() -> f64 {
@@ -107,6 +116,7 @@ impl GroundingConfig {
             dyt_alpha_init: 0.5,
             dyt_gamma_init: 1.0,
             query_from_text_encoder: true,
+            class_match: true,
         }
     }
 
@@ -137,6 +147,7 @@ impl GroundingConfig {
             dyt_alpha_init: 0.5,
             dyt_gamma_init: 1.0,
             query_from_text_encoder: true,
+            class_match: true,
         }
     }
 

@@ -1,7 +1,11 @@
 //! The metrics of the paper's Table 1 on a data-set split: TD (the share of expressions whose
-//! box has IoU >= 0.5 with the true box), OS (the mean IoU of the predicted mask, sigmoid >
-//! 0.5, with the true mask), broken down by expression kind and by the target's catalogue
-//! split; the model's parameters and its CPU latency for one image and instruction.
+//! box has IoU >= 0.5 with the true box), OS (the mean IoU of the predicted mask with the true
+//! mask), broken down by expression kind and by the target's catalogue split; the model's
+//! parameters and its CPU latency for one image and instruction.
+//!
+//! The final mask and box are those a trial uses ([`super::component::peak_component`]: the
+//! component of positive logits around the strongest pixel and its bounding box; the box
+//! head's box when no logit is positive). The box head's own TD is reported beside.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -10,6 +14,7 @@ use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::batch::{ClassMap, make_batch};
+use super::component::peak_component;
 use super::model::GroundingModel;
 use super::tokenizer::TextTokenizer;
 use crate::dataset::grounding::GroundingSplit;
@@ -35,6 +40,17 @@ pub fn mask_iou(logits: &[f32], truth: &[f32]) -> f32 {
     if union == 0 { 1.0 } else { inter as f32 / union as f32 }
 }
 
+/// IoU of a predicted boolean mask with a true one (> 0.5); 1 when both are empty.
+pub fn mask_iou_bool(mask: &[bool], truth: &[f32]) -> f32 {
+    let (mut inter, mut union) = (0u32, 0u32);
+    for (&p, &t) in mask.iter().zip(truth) {
+        let t = t > 0.5;
+        inter += (p && t) as u32;
+        union += (p || t) as u32;
+    }
+    if union == 0 { 1.0 } else { inter as f32 / union as f32 }
+}
+
 /// Counts and sums of one group of expressions.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Tally {
@@ -44,41 +60,42 @@ pub struct Tally {
     pub td: f64,
     /// Mean mask IoU, percent.
     pub os: f64,
-    /// Box accuracy at IoU >= 0.5 of the predicted mask's bounding box instead of the box
-    /// head's, percent (a cross-check of the two heads).
-    pub td_mask_box: f64,
+    /// Box accuracy at IoU >= 0.5 of the box head's box instead of the final (mask) box,
+    /// percent (the paper's detection head alone).
+    pub td_box_head: f64,
+    /// Mean IoU of the whole thresholded mask (logits > 0) before keeping the peak's
+    /// component, percent.
+    pub os_raw: f64,
     #[serde(skip)]
     hits: usize,
     #[serde(skip)]
-    mask_box_hits: usize,
+    head_hits: usize,
+    #[serde(skip)]
+    raw_iou_sum: f64,
     #[serde(skip)]
     iou_sum: f64,
 }
 
 impl Tally {
-    fn add(&mut self, hit: bool, mask_box_hit: bool, iou: f32) {
+    fn add(&mut self, s: &Scored) {
         self.n += 1;
-        self.hits += hit as usize;
-        self.mask_box_hits += mask_box_hit as usize;
-        self.iou_sum += iou as f64;
+        self.hits += s.hit as usize;
+        self.head_hits += s.head_hit as usize;
+        self.iou_sum += s.iou as f64;
+        self.raw_iou_sum += s.raw_iou as f64;
         self.td = 100.0 * self.hits as f64 / self.n as f64;
-        self.td_mask_box = 100.0 * self.mask_box_hits as f64 / self.n as f64;
+        self.td_box_head = 100.0 * self.head_hits as f64 / self.n as f64;
         self.os = 100.0 * self.iou_sum / self.n as f64;
+        self.os_raw = 100.0 * self.raw_iou_sum / self.n as f64;
     }
 }
 
-/// The bounding box `[x0, y0, x1, y1]` (pixels, exclusive ends) of the positive logits of a
-/// row-major `width`-wide mask; `None` when it is empty.
-pub fn mask_box(logits: &[f32], width: usize) -> Option<[f32; 4]> {
-    let mut b: Option<[usize; 4]> = None;
-    for (i, _) in logits.iter().enumerate().filter(|(_, l)| **l > 0.0) {
-        let (x, y) = (i % width, i / width);
-        b = Some(match b {
-            None => [x, y, x + 1, y + 1],
-            Some(b) => [b[0].min(x), b[1].min(y), b[2].max(x + 1), b[3].max(y + 1)],
-        });
-    }
-    b.map(|b| b.map(|v| v as f32))
+/// One expression's scores.
+struct Scored {
+    hit: bool,
+    head_hit: bool,
+    iou: f32,
+    raw_iou: f32,
 }
 
 /// The metrics of one split.
@@ -120,14 +137,23 @@ pub fn evaluate(
             let e = &split.expressions[i];
             let scale = |v: &[f32]| [v[0] * w, v[1] * h, v[2] * w, v[3] * h];
             let truth_box = scale(&true_boxes[k]);
-            let hit = box_iou(scale(&boxes[k]), truth_box) >= 0.5;
-            let mask_hit = mask_box(&logits[k], cfg.image_width).is_some_and(|b| box_iou(b, truth_box) >= 0.5);
-            let iou = mask_iou(&logits[k], &truth[k]);
-            m.all.add(hit, mask_hit, iou);
-            m.by_kind.entry(e.kind.name().to_string()).or_default().add(hit, mask_hit, iou);
-            m.by_object_split.entry(e.object_split.clone()).or_default().add(hit, mask_hit, iou);
+            let head_box = scale(&boxes[k]);
+            let component = peak_component(&logits[k], cfg.image_width);
+            let (final_box, iou) = match &component {
+                Some(c) => (c.box_px, mask_iou_bool(&c.mask, &truth[k])),
+                None => (head_box, mask_iou(&logits[k], &truth[k])),
+            };
+            let s = Scored {
+                hit: box_iou(final_box, truth_box) >= 0.5,
+                head_hit: box_iou(head_box, truth_box) >= 0.5,
+                iou,
+                raw_iou: mask_iou(&logits[k], &truth[k]),
+            };
+            m.all.add(&s);
+            m.by_kind.entry(e.kind.name().to_string()).or_default().add(&s);
+            m.by_object_split.entry(e.object_split.clone()).or_default().add(&s);
             let phrasing = if e.held_out_phrasing { "held_out" } else { "seen" };
-            m.by_phrasing.entry(phrasing.to_string()).or_default().add(hit, mask_hit, iou);
+            m.by_phrasing.entry(phrasing.to_string()).or_default().add(&s);
         }
     }
     Ok(m)
@@ -175,7 +201,6 @@ mod tests {
         assert_eq!(box_iou([0.0, 0.0, 1.0, 1.0], [2.0, 2.0, 3.0, 3.0]), 0.0);
         assert!((mask_iou(&[1.0, 1.0, -1.0, -1.0], &[1.0, 0.0, 0.0, 0.0]) - 0.5).abs() < 1e-6);
         assert_eq!(mask_iou(&[-1.0], &[0.0]), 1.0);
-        assert_eq!(mask_box(&[-1.0, 1.0, -1.0, -1.0, 1.0, -1.0], 3), Some([1.0, 0.0, 2.0, 2.0]));
-        assert_eq!(mask_box(&[-1.0; 4], 2), None);
+        assert!((mask_iou_bool(&[true, true, false, false], &[1.0, 0.0, 0.0, 0.0]) - 0.5).abs() < 1e-6);
     }
 }

@@ -9,6 +9,7 @@ use candle_core::{DType, Device, Tensor};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
+use super::component::peak_component;
 use super::config::{GroundingConfig, NormPreset};
 use super::model::GroundingModel;
 use super::preprocess::{INPUT_HEIGHT, INPUT_WIDTH, downscale_rgb, normalise_chw};
@@ -98,12 +99,13 @@ impl Grounder {
         let b: Vec<f32> = out.boxes.flatten_all()?.to_vec1()?;
         let logits: Vec<f32> = out.mask_logits.flatten_all()?.to_vec1()?;
         let (w, h) = (INPUT_WIDTH as f32, INPUT_HEIGHT as f32);
-        Ok(Prediction {
-            box_px: [b[0] * w, b[1] * h, b[2] * w, b[3] * h],
-            mask: logits.iter().map(|&l| l > 0.0).collect(),
-            width: INPUT_WIDTH,
-            height: INPUT_HEIGHT,
-        })
+        // The component of the mask around its strongest pixel and its box (as the evaluation
+        // scores them); an empty mask and the box head's box when nothing is positive.
+        let (box_px, mask) = match peak_component(&logits, INPUT_WIDTH) {
+            Some(c) => (c.box_px, c.mask),
+            None => ([b[0] * w, b[1] * h, b[2] * w, b[3] * h], vec![false; logits.len()]),
+        };
+        Ok(Prediction { box_px, mask, width: INPUT_WIDTH, height: INPUT_HEIGHT })
     }
 
     /// Predicts on a camera frame's RGB (downscaled to the input size as in training).

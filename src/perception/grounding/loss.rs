@@ -6,7 +6,9 @@ use candle_core::{D, Result, Tensor};
 use super::model::GroundingOutput;
 
 /// Weights of the loss terms (defaults as DETR/RefTR: 5 L1, 2 GIoU; focal 20 (a per-pixel
-/// mean is small), dice 1; auxiliary 1 and 0.5).
+/// mean is small), dice 1; auxiliary: coarse BCE 1, coarse CE 1, stem token classes 0.5,
+/// visual token classes 1, query class 2 (the query's class is the signal that broke the
+/// plateau where the model found objects but not the one meant, so it is weighted up)).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LossWeights {
     /// lambda_L1.
@@ -25,11 +27,25 @@ pub struct LossWeights {
     /// target's share of each (a direct "which token" signal; the BCE alone is weak with one or
     /// two positive tokens in 48).
     pub coarse_ce: f64,
+    /// Cross-entropy of the encoded visual tokens' classes.
+    pub visual_class: f64,
+    /// Cross-entropy of the query's class (the class of the object meant).
+    pub query_class: f64,
 }
 
 impl Default for LossWeights {
     fn default() -> Self {
-        Self { l1: 5.0, giou: 2.0, focal: 20.0, dice: 1.0, coarse: 1.0, token_class: 0.5, coarse_ce: 1.0 }
+        Self {
+            l1: 5.0,
+            giou: 2.0,
+            focal: 20.0,
+            dice: 1.0,
+            coarse: 1.0,
+            token_class: 0.5,
+            coarse_ce: 1.0,
+            visual_class: 1.0,
+            query_class: 2.0,
+        }
     }
 }
 
@@ -43,15 +59,23 @@ pub struct Targets {
     pub coarse: Tensor,
     /// Object class of each first-stage patch, (batch, patches), u32.
     pub token_classes: Tensor,
+    /// Object class of each visual token, (batch, tokens), u32.
+    pub visual_classes: Tensor,
+    /// The class of the object meant, (batch,), u32.
+    pub query_classes: Tensor,
 }
 
 /// Every term (weighted sum first).
 pub struct Losses {
     /// The weighted sum.
     pub total: Tensor,
-    /// Terms as numbers: l1, giou, focal, dice, coarse, token_class, coarse_ce.
-    pub terms: [f32; 7],
+    /// Terms as numbers, in [`TERM_NAMES`] order.
+    pub terms: [f32; 9],
 }
+
+/// The names of [`Losses::terms`], in order.
+pub const TERM_NAMES: [&str; 9] =
+    ["l1", "giou", "focal", "dice", "coarse", "token_class", "coarse_ce", "visual_class", "query_class"];
 
 /// Generalized IoU loss `1 - GIoU`, mean over the batch (equation 6), boxes as xyxy.
 pub fn giou_loss(pred: &Tensor, target: &Tensor) -> Result<Tensor> {
@@ -131,15 +155,28 @@ pub fn losses(out: &GroundingOutput, t: &Targets, w: &LossWeights) -> Result<Los
     let coarse = bce_with_logits(&out.coarse_logits, &t.coarse)?;
     let token_class = token_cross_entropy(&out.token_class_logits, &t.token_classes)?;
     let coarse_ce = distribution_cross_entropy(&out.coarse_logits, &t.coarse)?;
-    let total = (((((((&l1 * w.l1)? + (&giou * w.giou)?)? + (&focal * w.focal)?)? + (&dice * w.dice)?)?
-        + (&coarse * w.coarse)?)?
-        + (&token_class * w.token_class)?)?
-        + (&coarse_ce * w.coarse_ce)?)?;
-    let v = |x: &Tensor| x.to_scalar::<f32>();
-    Ok(Losses {
-        terms: [v(&l1)?, v(&giou)?, v(&focal)?, v(&dice)?, v(&coarse)?, v(&token_class)?, v(&coarse_ce)?],
-        total,
-    })
+    let visual_class = token_cross_entropy(&out.visual_class_logits, &t.visual_classes)?;
+    let query_class = token_cross_entropy(&out.query_class_logits.unsqueeze(1)?, &t.query_classes.unsqueeze(1)?)?;
+    let weighted = [
+        (&l1, w.l1),
+        (&giou, w.giou),
+        (&focal, w.focal),
+        (&dice, w.dice),
+        (&coarse, w.coarse),
+        (&token_class, w.token_class),
+        (&coarse_ce, w.coarse_ce),
+        (&visual_class, w.visual_class),
+        (&query_class, w.query_class),
+    ];
+    let mut total = (weighted[0].0 * weighted[0].1)?;
+    let mut terms = [0f32; 9];
+    for (k, (term, weight)) in weighted.iter().enumerate() {
+        if k > 0 {
+            total = (total + (*term * *weight)?)?;
+        }
+        terms[k] = term.to_scalar::<f32>()?;
+    }
+    Ok(Losses { terms, total })
 }
 
 #[cfg(test)]

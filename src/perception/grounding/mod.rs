@@ -3,6 +3,7 @@
 
 pub mod attention;
 pub mod batch;
+pub mod component;
 pub mod config;
 pub mod eval;
 pub mod grounder;

@@ -3,7 +3,7 @@
 //! encoder and decoder, and the box and mask heads; plus a token-classification head that only
 //! training uses (an auxiliary loss that teaches the image encoder the objects early).
 
-use candle_core::{Result, Tensor};
+use candle_core::{D, Result, Tensor};
 use candle_nn::{Embedding, Linear, Module, VarBuilder, embedding, linear};
 
 use super::attention::padding_bias;
@@ -24,6 +24,10 @@ pub struct GroundingOutput {
     pub coarse_logits: Tensor,
     /// Object-class logits per first-stage patch of the image encoder, (batch, patches, classes).
     pub token_class_logits: Tensor,
+    /// Object-class logits per encoded visual token, (batch, tokens, classes).
+    pub visual_class_logits: Tensor,
+    /// Object-class logits of the decoded query (the class of the object meant), (batch, classes).
+    pub query_class_logits: Tensor,
 }
 
 /// The grounding model.
@@ -39,12 +43,15 @@ pub struct GroundingModel {
     box_head: BoxHead,
     mask_head: MaskHead,
     token_classes: Linear,
+    visual_classes: Linear,
+    query_classes: Linear,
     cfg: GroundingConfig,
 }
 
 impl GroundingModel {
     /// Loads every part under its name: `image`, `text`, `modality`, `vl`, `query_encoder`,
-    /// `query_decoder`, `coarse`, `box_head`, `mask_head`, `token_classes`.
+    /// `query_decoder`, `coarse`, `box_head`, `mask_head`, `token_classes`, `visual_classes`,
+    /// `query_classes`.
     pub fn load(vb: VarBuilder, cfg: &GroundingConfig) -> Result<Self> {
         cfg.validate().map_err(candle_core::Error::Msg)?;
         Ok(Self {
@@ -58,6 +65,8 @@ impl GroundingModel {
             box_head: BoxHead::load(vb.pp("box_head"), cfg)?,
             mask_head: MaskHead::load(vb.pp("mask_head"), cfg)?,
             token_classes: linear(cfg.stem_dim, cfg.aux_classes, vb.pp("token_classes"))?,
+            visual_classes: linear(cfg.d_model, cfg.aux_classes, vb.pp("visual_classes"))?,
+            query_classes: linear(cfg.d_model, cfg.aux_classes, vb.pp("query_classes"))?,
             cfg: cfg.clone(),
         })
     }
@@ -94,10 +103,28 @@ impl GroundingModel {
             self.query_encoder.forward(&text_enc, &text_bias_flat)?
         };
         let query = self.query_decoder.forward(&query, &encoded, &joint_bias)?;
-        let coarse_logits = self.coarse.forward(&query, &visual)?;
+        let visual_class_logits = self.visual_classes.forward(&visual)?;
+        let query_class_logits = self.query_classes.forward(&query)?.squeeze(1)?;
+        let mut coarse_logits = self.coarse.forward(&query, &visual)?;
+        if self.cfg.class_match {
+            // log sum_c P(token is c) P(query means c), over the object classes (class 0, no
+            // object, is left out: a background token matches nothing).
+            let c = self.cfg.aux_classes;
+            let pv = candle_nn::ops::softmax(&visual_class_logits, D::Minus1)?.narrow(2, 1, c - 1)?;
+            let pq = candle_nn::ops::softmax(&query_class_logits, D::Minus1)?.narrow(1, 1, c - 1)?;
+            let matched = pv.matmul(&pq.unsqueeze(2)?.contiguous()?)?.squeeze(2)?;
+            coarse_logits = (coarse_logits + (matched + 1e-4)?.log()?)?;
+        }
         let boxes = self.box_head.forward(&query, &coarse_logits)?;
         let mask_logits = self.mask_head.forward(images, &features.stem, &visual, &query, &coarse_logits)?;
         let token_class_logits = self.token_classes.forward(&features.stem)?;
-        Ok(GroundingOutput { boxes, mask_logits, coarse_logits, token_class_logits })
+        Ok(GroundingOutput {
+            boxes,
+            mask_logits,
+            coarse_logits,
+            token_class_logits,
+            visual_class_logits,
+            query_class_logits,
+        })
     }
 }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use super::batch::{ClassMap, make_batch};
 use super::config::{GroundingConfig, NormPreset};
 use super::eval::evaluate;
-use super::loss::{LossWeights, losses};
+use super::loss::{LossWeights, TERM_NAMES, losses};
 use super::model::GroundingModel;
 use super::optimizer::{AdamW, AdamWSettings};
 use super::tokenizer::TextTokenizer;
@@ -53,6 +53,8 @@ pub struct TrainOptions {
     pub eval_limit: usize,
     /// A model configuration to use instead of the preset's (tests use tiny ones).
     pub config: Option<GroundingConfig>,
+    /// Train on the first N expressions only (a diagnostic: can the model overfit them?).
+    pub train_limit: Option<usize>,
 }
 
 impl TrainOptions {
@@ -72,6 +74,7 @@ impl TrainOptions {
             eval_every_s: 600.0,
             eval_limit: 256,
             config: None,
+            train_limit: None,
         }
     }
 }
@@ -177,6 +180,8 @@ pub struct Trained {
     pub tokenizer_path: PathBuf,
     /// The class map used.
     pub classes: ClassMap,
+    /// Expressions trained on (the split's, or the `train_limit` first).
+    pub train_expressions: usize,
 }
 
 fn append(path: &Path, header: &str, line: &str) -> anyhow::Result<()> {
@@ -247,7 +252,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
             done: false,
         }
     };
-    let n = train.expressions.len();
+    let n = opts.train_limit.unwrap_or(usize::MAX).min(train.expressions.len());
     let mut order = epoch_order(state.seed, state.epoch, n);
     let weights = LossWeights::default();
     let session = Instant::now();
@@ -265,8 +270,8 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         std::fs::write(&files.state, serde_json::to_string_pretty(state)?)?;
         Ok(())
     };
-    let loss_header = "step,epoch,elapsed_s,lr,total,l1,giou,focal,dice,coarse,token_class,coarse_ce,grad_norm";
-    let mut window = [0f64; 8];
+    let loss_header = format!("step,epoch,elapsed_s,lr,total,{},grad_norm", TERM_NAMES.join(","));
+    let mut window = [0f64; 1 + TERM_NAMES.len()];
     let mut window_n = 0;
     while !state.done {
         let elapsed = base_elapsed + session.elapsed().as_secs_f64();
@@ -300,7 +305,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
             let avg: Vec<String> = window.iter().map(|v| format!("{:.5}", v / window_n as f64)).collect();
             append(
                 &files.loss,
-                loss_header,
+                &loss_header,
                 &format!(
                     "{},{},{:.1},{:.6},{},{:.3}",
                     state.step,
@@ -311,22 +316,21 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
                     grad_norm
                 ),
             )?;
+            let terms: Vec<String> = TERM_NAMES
+                .iter()
+                .zip(&window[1..])
+                .map(|(name, v)| format!("{name} {:.3}", v / window_n as f64))
+                .collect();
             eprintln!(
-                "step {} epoch {} {:.0} s lr {:.2e} loss {:.4} (l1 {:.3} giou {:.3} focal {:.4} dice {:.3} coarse {:.3} cls {:.3} where {:.3})",
+                "step {} epoch {} {:.0} s lr {:.2e} loss {:.4} ({})",
                 state.step,
                 state.epoch,
                 state.elapsed_s,
                 lr,
                 window[0] / window_n as f64,
-                window[1] / window_n as f64,
-                window[2] / window_n as f64,
-                window[3] / window_n as f64,
-                window[4] / window_n as f64,
-                window[5] / window_n as f64,
-                window[6] / window_n as f64,
-                window[7] / window_n as f64,
+                terms.join(" ")
             );
-            window = [0.0; 8];
+            window = [0.0; 1 + TERM_NAMES.len()];
             window_n = 0;
         }
         if last_checkpoint.elapsed().as_secs_f64() >= opts.checkpoint_every_s {
@@ -350,7 +354,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         }
     }
     save(&state, &optimizer)?;
-    Ok(Trained { vars, model, state, tokenizer_path, classes })
+    Ok(Trained { vars, model, state, tokenizer_path, classes, train_expressions: n })
 }
 
 #[cfg(test)]
