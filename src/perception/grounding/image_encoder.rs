@@ -1,11 +1,12 @@
 //! The image encoder: a two-stage ResNet-style backbone written as matmul-shaped work (CPU
-//! conv2d backward is slow in candle 0.11). Stage 1 embeds `stem_patch` patches (5x5 pixels:
-//! a 32x24 grid at 160x120), then a residual 3x3 convolution over that grid written as im2col
-//! plus a matmul (each cell sees its neighbours: the shape of a 20-pixel object spans about
-//! four cells) and a residual MLP; stage 2 merges 2x2 cells into visual tokens (10x10 pixels,
-//! a 16x12 grid) with residual MLP blocks (a ResNet's stages with 1x1 bottlenecks, strided by
-//! patch merging), then adds learned row and column position embeddings. The stage-1 features
-//! also feed the mask head.
+//! conv2d backward is slow in candle 0.11). Stage 1 embeds `stem_patch` patches (10x10 pixels:
+//! a 16x12 grid at 160x120), then a residual 3x3 convolution over that grid written as im2col
+//! plus a matmul (each cell sees its neighbours) and a residual MLP; stage 2 merges 2x2 cells
+//! into visual tokens (20x20 pixels, an 8x6 grid) with residual MLP blocks (a ResNet's stages
+//! with 1x1 bottlenecks, strided by patch merging), then adds learned row and column position
+//! embeddings. The stage-1 features also feed the mask head. (Finer tokens, 10x10 pixels, cost
+//! five times as much a step in the six-layer encoder's attention, measured: 2 s against 0.4 s
+//! on one core, too slow for the 60-minute budget.)
 
 use candle_core::{Result, Tensor};
 use candle_nn::{Embedding, Linear, Module, VarBuilder, embedding, linear};
