@@ -39,30 +39,40 @@ pub enum Command {
     /// Render a trial's settled scene from the observation pose: RGB, depth, segmentation,
     /// point cloud and camera files.
     Render(RenderArgs),
-    /// Generate a rendered data set (grounding: scenes, referring expressions, boxes, masks,
-    /// and the tokenizer).
+    /// Write a rendered data set: grounding (scenes, referring expressions, boxes, masks and
+    /// the tokenizer) or grasps (scenes, views, clouds with object ids, labels).
     Dataset(DatasetArgs),
-    /// Train a model on a generated data set.
+    /// Train a model on a generated data set (the grounding model).
     Train(TrainArgs),
-    /// Evaluate trained models (grounding: the paper's Table 1).
+    /// Measure a perception stage on rendered data (the paper's Table 1 for grounding, Tables
+    /// 2 and 3 for grasps).
     Eval(EvalArgs),
+    /// Open a trial's MCAP trace in the Rerun viewer, or convert it to a Rerun recording.
+    View(ViewArgs),
 }
 
-// --- Learned grounding (issue 7): dataset, train, eval. ---
-
-/// What `graspbench dataset` generates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum DatasetTarget {
-    /// RoboRefIt-like scenes with referring expressions, boxes and masks.
-    Grounding,
-}
+// ---- `dataset`, `train` and `eval` (grounding: issue 7; grasps: issue 6) ----
 
 /// Arguments of `graspbench dataset`.
 #[derive(Debug, Args)]
 pub struct DatasetArgs {
-    /// What to generate.
-    #[arg(value_enum)]
-    pub target: DatasetTarget,
+    /// Which data set.
+    #[command(subcommand)]
+    pub kind: DatasetKind,
+}
+
+/// The data sets.
+#[derive(Debug, Subcommand)]
+pub enum DatasetKind {
+    /// RoboRefIt-like scenes with referring expressions, boxes and masks, and the tokenizer.
+    Grounding(GroundingDatasetArgs),
+    /// Grasp scenes of the seen, similar and novel splits with force-closure labels.
+    Grasp(GraspDatasetArgs),
+}
+
+/// Arguments of `graspbench dataset grounding`.
+#[derive(Debug, Args)]
+pub struct GroundingDatasetArgs {
     /// The output folder (under data/, which git ignores).
     #[arg(long)]
     pub out: PathBuf,
@@ -81,6 +91,29 @@ pub struct DatasetArgs {
     /// The tokenizer's vocabulary size.
     #[arg(long, default_value_t = 2000)]
     pub vocab: usize,
+}
+
+/// Arguments of `graspbench dataset grasp`.
+#[derive(Debug, Args)]
+pub struct GraspDatasetArgs {
+    /// The output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Scenes per split.
+    #[arg(long, default_value_t = 10)]
+    pub scenes: usize,
+    /// Camera views per scene.
+    #[arg(long, default_value_t = 4)]
+    pub views: usize,
+    /// The seed of the scenes.
+    #[arg(long, default_value_t = crate::perception::grasp::eval::DEFAULT_SEED)]
+    pub seed: u64,
+    /// One split only (default: all three).
+    #[arg(long, value_enum)]
+    pub split: Option<crate::perception::grasp::eval::scenes::EvalSplit>,
+    /// The label cache.
+    #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
+    pub labels: PathBuf,
 }
 
 /// What `graspbench train` trains.
@@ -120,9 +153,9 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 16)]
     pub batch: usize,
     /// Peak learning rate.
-    #[arg(long, default_value_t = 8e-4)]
+    #[arg(long, default_value_t = 1e-3)]
     pub lr: f64,
-    /// The seed of the epoch orders.
+    /// The seed of the initial weights and of the epoch orders.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Initial gamma of the DyT after each hybrid block's FFN sum (1 as the DyT paper; 2 keeps
@@ -139,19 +172,26 @@ pub struct TrainArgs {
     pub threads: usize,
 }
 
-/// What `graspbench eval` evaluates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum EvalTarget {
-    /// The vision-language grounding model.
-    Grounding,
-}
-
 /// Arguments of `graspbench eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// What to evaluate.
-    #[arg(value_enum)]
-    pub target: EvalTarget,
+    /// What to measure.
+    #[command(subcommand)]
+    pub kind: EvalKind,
+}
+
+/// The measurements.
+#[derive(Debug, Subcommand)]
+pub enum EvalKind {
+    /// Grounding: TD, OS, parameters and CPU latency of the trained presets (Table 1).
+    Grounding(GroundingEvalArgs),
+    /// Grasp detection: AP, AP0.8, AP0.4 and APs/APm/APl as graspnetAPI computes them.
+    Grasp(GraspEvalArgs),
+}
+
+/// Arguments of `graspbench eval grounding`.
+#[derive(Debug, Args)]
+pub struct GroundingEvalArgs {
     /// The split: testA (seen objects, new scenes) or testB (held-out objects and phrasings).
     #[arg(long, default_value = "testA", value_parser = ["testA", "testB", "train"])]
     pub split: String,
@@ -170,9 +210,51 @@ pub struct EvalArgs {
     /// Timed runs of the latency measurement.
     #[arg(long, default_value_t = 30)]
     pub latency_runs: usize,
+    /// CPU threads of candle's pools (default: 1, as training; see `main.rs`).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
     /// Print JSON instead of a Markdown table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Arguments of `graspbench eval grasp`.
+#[derive(Debug, Args)]
+pub struct GraspEvalArgs {
+    /// The detector.
+    #[arg(long, value_enum, default_value = "analytic")]
+    pub grasps: crate::perception::grasp::eval::methods::EvalMethod,
+    /// The split.
+    #[arg(long, value_enum, default_value = "seen")]
+    pub split: crate::perception::grasp::eval::scenes::EvalSplit,
+    /// Scenes.
+    #[arg(long, default_value_t = 10)]
+    pub scenes: usize,
+    /// Camera views per scene.
+    #[arg(long, default_value_t = 4)]
+    pub views: usize,
+    /// The seed of the scenes.
+    #[arg(long, default_value_t = crate::perception::grasp::eval::DEFAULT_SEED)]
+    pub seed: u64,
+    /// The label cache.
+    #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
+    pub labels: PathBuf,
+    /// Print the report as JSON instead of Markdown tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `graspbench view`.
+#[derive(Debug, Args)]
+pub struct ViewArgs {
+    /// The trace (`DIR/traces/trial_NNNN.mcap`).
+    pub trace: PathBuf,
+    /// Convert to a Rerun recording even when a `rerun` viewer is on PATH.
+    #[arg(long)]
+    pub convert: bool,
+    /// Where the converted recording goes (default: the trace's path with `.rrd`).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench render`.
@@ -202,6 +284,8 @@ pub enum BenchTarget {
     Physics,
     /// RGB + depth + segmentation frames, back-projection, noise, the cloud pipeline.
     Render,
+    /// The analytic grasp detector on paper-table4 observations.
+    Grasp,
 }
 
 /// Arguments of `graspbench bench`.
@@ -216,6 +300,10 @@ pub struct BenchArgs {
     /// Print the rows as JSON instead of a Markdown table.
     #[arg(long)]
     pub json: bool,
+    /// With `render`: also write the peer scene's side-by-side figure (objects, with the KR5;
+    /// RGB, depth) into this folder as peer-scene.png.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench merge`.
@@ -300,6 +388,13 @@ pub struct RunArgs {
     /// With --dry-run: print each trial's plan as one JSON line, drop poses included.
     #[arg(long)]
     pub json: bool,
+    /// Write no MCAP traces (by default every trial gets `DIR/traces/trial_NNNN.mcap`).
+    #[arg(long)]
+    pub no_trace: bool,
+    /// Also write a native Rerun recording of the trials run, one entity tree per trial
+    /// (needs the `rerun` feature, on by default).
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
 }
 
 /// Arguments of `graspbench settle`.
@@ -325,9 +420,16 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Gate(args) => commands::gate::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Render(args) => commands::render::run(&args),
-        Command::Dataset(args) => commands::dataset::run(&args),
+        Command::Dataset(args) => match &args.kind {
+            DatasetKind::Grounding(a) => commands::dataset_grounding::run(a),
+            DatasetKind::Grasp(a) => commands::dataset::run_grasp(a),
+        },
         Command::Train(args) => commands::train::run(&args),
-        Command::Eval(args) => commands::eval::run(&args),
+        Command::Eval(args) => match &args.kind {
+            EvalKind::Grounding(a) => commands::eval_grounding::run(a),
+            EvalKind::Grasp(a) => commands::eval::run_grasp(a),
+        },
+        Command::View(args) => commands::view::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

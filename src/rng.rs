@@ -28,6 +28,8 @@ pub enum Stream {
     Dataset = 6,
     /// The distractor set of a trial when it is drawn at random.
     Distractors = 7,
+    /// A trained model's initial weights.
+    Initialisation = 8,
 }
 
 /// Mixes the scenario seed and the trial index into a 64-bit trial seed (SplitMix64 finaliser).

@@ -10,13 +10,15 @@ use crate::execution::{ArmDriver, ExecutionSettings, execute, plan_grasp};
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind, Verdict};
 use crate::perception::grasp::Grasp;
+use crate::perception::grasp::analytic::{AnalyticParams, CloudObservation, analytic_grasps};
+use crate::perception::grasp::free_space::DepthView;
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
 use crate::report::{PhaseRecord, TrialRecord};
 use crate::rng::{Stream, trial_rng};
 use crate::scenario::TrialPlan;
 use crate::scene::view::render_scene;
 use crate::scene::{Scene, settle};
-use crate::sensor::{Camera, Frame, Renderer};
+use crate::sensor::{Camera, Frame, PointCloud, RayGrid, Renderer};
 
 /// Where the target's mask comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -70,17 +72,29 @@ pub struct Perception {
     pub grasps: GraspSource,
 }
 
-/// Observes a trial as it runs (for traces): the settled scene, the candidate grasps and the
-/// chosen one, every physics step of the execution, and the record.
+/// Observes a trial as it runs (for traces): the plan, the settled scene, the camera's frame,
+/// the candidate grasps and the chosen one, every physics step of the execution, and the record.
+///
+/// Every hook has an empty default, so an observer implements only what it records. The hooks
+/// come in the order of the trial; a trial that ends early (nothing in view, no grasp) skips the
+/// later ones, but [`TrialObserver::finished`] always comes last.
 pub trait TrialObserver {
+    /// Before anything is built: the trial's plan (target, distractors, instruction).
+    fn started(&mut self, _plan: &TrialPlan) {}
     /// After settling, before anything moves.
     fn settled(&mut self, _scene: &Scene, _driver: &ArmDriver) {}
     /// The camera's frame at the observation pose (with sensor noise) and the camera.
     fn observed(&mut self, _frame: &Frame, _camera: &Camera) {}
+    /// The grounding's result in the camera frame: the target's box `[x0, y0, x1, y1]` and
+    /// mask (row-major) in frame pixels, `width` wide, and the name of the object it picked.
+    fn grounded(&mut self, _box_px: [f32; 4], _mask: &[bool], _width: usize, _picked: Option<&str>) {}
     /// The candidates on the target and the index of the one executed.
     fn grasps(&mut self, _candidates: &[Grasp], _chosen: Option<usize>) {}
     /// After every physics step of the execution.
     fn step(&mut self, _scene: &Scene, _driver: &ArmDriver, _phase: &str) {}
+    /// The finished record (the outcome), once, at the end; also for a trial that raised, when
+    /// its caller catches the panic (see `graspbench run`).
+    fn finished(&mut self, _record: &TrialRecord) {}
 }
 
 /// An observer that records nothing.
@@ -96,8 +110,22 @@ pub fn run_trial(
     observer: &mut dyn TrialObserver,
 ) -> TrialRecord {
     let start = Instant::now();
+    observer.started(plan);
     let mut timings = BTreeMap::new();
-    let mut record = TrialRecord {
+    let mut record = unfinished_record(plan, perception);
+    let verdict = trial_body(harness, plan, perception, observer, &mut record, &mut timings);
+    record.success = verdict.success;
+    record.failure = verdict.failure;
+    record.evidence = verdict.evidence;
+    timings.insert("total".into(), ms(start));
+    record.timings_ms = timings;
+    observer.finished(&record);
+    record
+}
+
+/// The record of a trial that has not run yet: the plan and the perception, no outcome.
+pub fn unfinished_record(plan: &TrialPlan, perception: Perception) -> TrialRecord {
+    TrialRecord {
         index: plan.index,
         group: plan.group.clone(),
         trial_in_group: plan.trial_in_group,
@@ -114,14 +142,7 @@ pub fn run_trial(
         chosen_grasp: None,
         phases: Vec::new(),
         timings_ms: BTreeMap::new(),
-    };
-    let verdict = trial_body(harness, plan, perception, observer, &mut record, &mut timings);
-    record.success = verdict.success;
-    record.failure = verdict.failure;
-    record.evidence = verdict.evidence;
-    timings.insert("total".into(), ms(start));
-    record.timings_ms = timings;
-    record
+    }
 }
 
 fn ms(since: Instant) -> f64 {
@@ -164,14 +185,14 @@ fn trial_body(
     timings.insert("render".into(), ms(t));
     observer.observed(&frame, &camera);
 
-    // Grounding: which object the instruction means.
-    let target = match perception.grounding {
+    // Grounding: which object the instruction means, and its mask in the image.
+    let (target, target_mask) = match perception.grounding {
         Grounding::Oracle => {
             // The ground-truth mask of the target; a target the camera does not see is not found.
             let target = scene.object_index(&plan.target).expect("the plan's target is in the scene");
             let id = scene.objects[target].instance_id;
-            let visible = frame.seg.iter().filter(|&&s| s == id).count();
-            if visible == 0 {
+            let mask: Vec<bool> = frame.seg.iter().map(|&s| s == id).collect();
+            if !mask.contains(&true) {
                 return Verdict::failure(
                     FailureKind::NoTarget,
                     Evidence {
@@ -181,10 +202,12 @@ fn trial_body(
                     },
                 );
             }
-            target
+            let box_px = mask_box(&mask, frame.width as usize).unwrap_or([0.0; 4]);
+            observer.grounded(box_px, &mask, frame.width as usize, Some(&plan.target));
+            (target, mask)
         }
-        Grounding::Learned => match learned_target(&scene, &frame, &plan.instruction, timings) {
-            Ok(LearnedPick::Object(i)) => i,
+        Grounding::Learned => match learned_target(&scene, &frame, &plan.instruction, observer, timings) {
+            Ok(LearnedPick::Object(i, mask)) => (i, mask),
             Ok(LearnedPick::Nothing(detail)) => {
                 return Verdict::failure(
                     FailureKind::NoTarget,
@@ -208,8 +231,26 @@ fn trial_body(
             };
             oracle_grasps(&scene, target, &harness.gripper, &params, &mut rng)
         }
+        GraspSource::Analytic => {
+            // The observed cloud only (rule 4): the noisy depth, the camera and the mask.
+            let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
+            let cloud =
+                PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera);
+            let observation = CloudObservation {
+                cloud: &cloud,
+                target_mask: Some(&target_mask),
+                viewpoint: camera.position(),
+                depth: Some(DepthView { camera: &camera, depth_m: &frame.depth_m }),
+            };
+            let params = AnalyticParams {
+                pregrasp_m: s.motion.pregrasp_m,
+                max_tilt_deg: s.motion.max_approach_tilt_deg,
+                ..Default::default()
+            };
+            analytic_grasps(&observation, &harness.gripper, &params, &mut rng)
+        }
         other => {
-            return error(format!("grasps `{}` are not built yet (issues 6 and 8)", other.name()));
+            return error(format!("grasps `{}` are not built yet (issue 8)", other.name()));
         }
     };
     timings.insert("grasps".into(), ms(t));
@@ -273,23 +314,37 @@ fn trial_body(
 
 // --- Learned grounding (issue 7) ---
 
+/// The bounding box `[x0, y0, x1, y1]` (pixels, exclusive ends) of a row-major mask.
+fn mask_box(mask: &[bool], width: usize) -> Option<[f32; 4]> {
+    let mut b: Option<[usize; 4]> = None;
+    for (i, _) in mask.iter().enumerate().filter(|(_, m)| **m) {
+        let (x, y) = (i % width, i / width);
+        b = Some(match b {
+            None => [x, y, x + 1, y + 1],
+            Some(b) => [b[0].min(x), b[1].min(y), b[2].max(x + 1), b[3].max(y + 1)],
+        });
+    }
+    b.map(|b| b.map(|v| v as f32))
+}
+
 /// What the learned grounding picked.
 enum LearnedPick {
-    /// The scene object under most of the predicted mask.
-    Object(usize),
+    /// The scene object under most of the predicted mask, and the mask at the frame's size.
+    Object(usize, Vec<bool>),
     /// Nothing: the mask is empty or lies on no object.
     Nothing(String),
 }
 
 /// The paper's vision-language model on the observed RGB and the instruction (nothing else:
-/// rule 4). The grasp detector is the oracle for now, which needs an object rather than a mask:
-/// the object whose true segment holds most of the predicted mask is handed to it. That bridge
-/// reads the segmentation only to name the object the model picked, and goes once learned
-/// grasps (issue 8) filter their candidates by the mask itself.
+/// rule 4). Its mask, scaled to the frame, is what the analytic detector filters the cloud by;
+/// the oracle detector needs an object rather than a mask, so the object whose true segment
+/// holds most of the predicted mask is handed to it (and to the wrong-object check). That
+/// bridge reads the segmentation only to name the object the model picked.
 fn learned_target(
     scene: &Scene,
     frame: &Frame,
     instruction: &str,
+    observer: &mut dyn TrialObserver,
     timings: &mut BTreeMap<String, f64>,
 ) -> anyhow::Result<LearnedPick> {
     use crate::perception::grounding::{picked_instance, shared_grounder};
@@ -297,12 +352,20 @@ fn learned_target(
     let t = Instant::now();
     let prediction = grounder.predict_frame(&frame.rgb, frame.width as usize, frame.height as usize, instruction)?;
     timings.insert("grounding".into(), ms(t));
+    let (width, height) = (frame.width as usize, frame.height as usize);
+    let mask = prediction.mask_at(width, height);
+    let f = (width / prediction.width).max(1) as f32;
+    let box_px = prediction.box_px.map(|v| v * f);
     if prediction.mask_pixels() == 0 {
+        observer.grounded(box_px, &mask, width, None);
         return Ok(LearnedPick::Nothing("the predicted mask is empty".into()));
     }
     let ids: Vec<u16> = scene.objects.iter().map(|o| o.instance_id).collect();
-    Ok(match picked_instance(&prediction, &frame.seg, frame.width as usize, &ids) {
-        Some(id) => LearnedPick::Object(ids.iter().position(|&i| i == id).expect("a candidate")),
+    let picked = picked_instance(&prediction, &frame.seg, width, &ids)
+        .map(|id| ids.iter().position(|&i| i == id).expect("a candidate"));
+    observer.grounded(box_px, &mask, width, picked.map(|i| scene.objects[i].asset.name.as_str()));
+    Ok(match picked {
+        Some(i) => LearnedPick::Object(i, mask),
         None => LearnedPick::Nothing(format!("the predicted mask ({} px) lies on no object", prediction.mask_pixels())),
     })
 }

@@ -6,7 +6,9 @@
 mod assets;
 mod cli;
 mod execution;
+mod grasp_eval;
 mod grounding;
 mod robot;
 mod scenario;
 mod sensor;
+mod trace;

@@ -1,118 +1,66 @@
-//! `graspbench eval grounding --split testA|testB [--json]`: the analogue of the paper's
-//! Table 1 for every trained preset found: TD, OS, parameters and CPU latency.
+//! `graspbench eval grasp --grasps analytic|oracle|random --split seen|similar|novel`: a grasp
+//! detector on the split's rendered scenes, graded as graspnetAPI grades (the analogues of the
+//! paper's Tables 2 and 3).
 
-use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
 
-use crate::cli::{EvalArgs, EvalTarget};
-use crate::dataset::grounding::GroundingSplit;
-use crate::perception::grounding::NormPreset;
-use crate::perception::grounding::batch::ClassMap;
-use crate::perception::grounding::eval::{SplitMetrics, evaluate, latency_ms};
-use crate::perception::grounding::grounder::{Grounder, ModelFile};
-
-/// One row of the table.
-#[derive(Debug, Serialize)]
-pub struct EvalRow {
-    /// The preset.
-    pub preset: String,
-    /// The split.
-    pub split: String,
-    /// The metrics.
-    pub metrics: SplitMetrics,
-    /// Parameters.
-    pub parameters: usize,
-    /// Parameters as f32 bytes, MB.
-    pub params_mb: f64,
-    /// Median CPU latency for one image and instruction, ms.
-    pub latency_ms: f64,
-    /// Threads of the CPU pool.
-    pub threads: usize,
-}
+use crate::assets::{Catalog, DEFAULT_CATALOG};
+use crate::cli::GraspEvalArgs;
+use crate::perception::grasp::eval::DEFAULT_ROBOT_SETUP;
+use crate::perception::grasp::eval::evaluate::EvalSettings;
+use crate::perception::grasp::eval::scenes::SceneSettings;
+use crate::perception::grasp::eval::split_eval::{SplitData, SplitReport, evaluate_scenes};
+use crate::perception::grasp::gripper_model::GripperModel;
+use crate::perception::grasp::label_store::LabelCache;
+use crate::perception::grasp::labels::LabelParams;
+use crate::robot::Robot;
 
 /// Runs the command.
-pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    match args.target {
-        EvalTarget::Grounding => grounding(args),
-    }
-}
-
-fn grounding(args: &EvalArgs) -> anyhow::Result<()> {
-    let split = GroundingSplit::load(&args.data.join(&args.split))?;
-    let presets: Vec<NormPreset> = if args.preset.is_empty() {
-        [NormPreset::Dyt, NormPreset::Prenorm, NormPreset::Postnorm]
-            .into_iter()
-            .filter(|p| args.models.join(format!("grounding-{}.safetensors", p.name())).exists())
-            .collect()
-    } else {
-        args.preset.clone()
-    };
-    anyhow::ensure!(
-        !presets.is_empty(),
-        "no trained model in {} (`graspbench train grounding` writes one)",
-        args.models.display()
-    );
-    let mut rows = Vec::new();
-    for preset in presets {
-        let g = Grounder::load(&args.models, preset)?;
-        let meta: ModelFile = serde_json::from_str(&std::fs::read_to_string(
-            args.models.join(format!("grounding-{}.json", preset.name())),
-        )?)?;
-        let classes = ClassMap { names: meta.classes.clone() };
-        let metrics = evaluate(g.model(), g.tokenizer(), &classes, &split, args.limit, 32)?;
-        let weights = candle_core::safetensors::load(
-            args.models.join(format!("grounding-{}.safetensors", preset.name())),
-            &candle_core::Device::Cpu,
-        )?;
-        // The auxiliary token-class head is training-only; it is counted (it is in the file).
-        let parameters: usize = weights.values().map(|t| t.elem_count()).sum();
-        let e = split.expressions.first().ok_or_else(|| anyhow::anyhow!("the split has no expressions"))?;
-        let latency = latency_ms(g.model(), g.tokenizer(), split.image(e.image), &e.text, args.latency_runs)?;
-        rows.push(EvalRow {
-            preset: preset.name().into(),
-            split: args.split.clone(),
-            metrics,
-            parameters,
-            params_mb: parameters as f64 * 4.0 / 1e6,
-            latency_ms: latency,
-            threads: rayon::current_num_threads(),
-        });
-    }
+pub fn run_grasp(args: &GraspEvalArgs) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let catalog = Catalog::load(Path::new(DEFAULT_CATALOG))?;
+    let robot = Robot::load(Path::new(DEFAULT_ROBOT_SETUP))?;
+    let gripper = GripperModel::from_robot(&robot);
+    let cache = LabelCache::new(&args.labels);
+    let data = SplitData::load(&catalog, args.split, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
+    let settings = SceneSettings { views: args.views, ..SceneSettings::default() };
+    let scenes = data.scenes(args.seed, args.scenes, &settings);
+    let report = evaluate_scenes(&data, &scenes, &gripper, args.grasps, &EvalSettings::default(), args.seed);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&rows)?);
-        return Ok(());
-    }
-    println!("| model | norm | task | {} | params | params/MB | time/ms |", args.split);
-    println!("|---|---|---|---:|---:|---:|---:|");
-    for r in &rows {
-        let name = format!("graspbench ({})", r.preset);
-        println!(
-            "| {name} | {} | TD | {:.2} | {:.2} M | {:.2} | {:.1} |",
-            r.preset,
-            r.metrics.all.td,
-            r.parameters as f64 / 1e6,
-            r.params_mb,
-            r.latency_ms
-        );
-        println!("| | | OS | {:.2} | | | |", r.metrics.all.os);
-    }
-    println!();
-    for r in &rows {
-        println!(
-            "{}: TD and OS use the mask (the component around its strongest pixel) and its bounding box; the box head's own TD {:.2} %, the whole mask's OS {:.2} %",
-            r.preset, r.metrics.all.td_box_head, r.metrics.all.os_raw
-        );
-    }
-    println!("\n{} expressions; by kind (TD / OS %):", rows[0].metrics.all.n);
-    for r in &rows {
-        let parts: Vec<String> = r
-            .metrics
-            .by_kind
-            .iter()
-            .chain(r.metrics.by_object_split.iter())
-            .chain(r.metrics.by_phrasing.iter())
-            .map(|(k, t)| format!("{k} {:.1}/{:.1} (n {})", t.td, t.os, t.n))
-            .collect();
-        println!("- {}: {}", r.preset, parts.join(", "));
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!("{}", report_markdown(&report));
+        eprintln!("({:.1} s)", start.elapsed().as_secs_f64());
     }
     Ok(())
+}
+
+/// The report as the paper's Tables 2 and 3 (one split, one detector).
+pub fn report_markdown(r: &SplitReport) -> String {
+    let s = r.split.name();
+    let mut out = format!(
+        "# Grasp detection, split `{s}`: {} scenes, {} views (graspnetAPI protocol, friction-closure labels)\n\n",
+        r.scenes, r.views
+    );
+    out += "Table 2 analogue\n\n";
+    out += "| method | AP | AP0.8 | AP0.4 | params | ms / view |\n|---|---:|---:|---:|---:|---:|\n";
+    out += &format!(
+        "| {} | {:.2} | {:.2} | {:.2} | {} | {:.1} |\n\n",
+        r.method.name(),
+        r.ap.ap,
+        r.ap.ap_08,
+        r.ap.ap_04,
+        r.parameters,
+        r.median_ms
+    );
+    out += "Table 3 analogue (width < 0.04 / 0.04-0.07 / >= 0.07 m)\n\n";
+    out += "| method | APs | APm | APl |\n|---|---:|---:|---:|\n";
+    out += &format!("| {} | {:.2} | {:.2} | {:.2} |\n\n", r.method.name(), r.scale[0].ap, r.scale[1].ap, r.scale[2].ap);
+    let g = &r.grades;
+    out += &format!(
+        "Graded grasps per view: {:.1}; of all graded: {} hold, {} collide, {} empty, {} match no label.",
+        r.graded_per_view, g.holds, g.collision, g.empty, g.no_label
+    );
+    out
 }

@@ -4,7 +4,9 @@
 pub mod assets;
 pub mod bench;
 pub mod dataset;
+pub mod dataset_grounding;
 pub mod eval;
+pub mod eval_grounding;
 pub mod gate;
 pub mod merge;
 pub mod render;
@@ -12,5 +14,6 @@ pub mod run;
 pub mod settle;
 mod shard;
 pub mod train;
+pub mod view;
 
 pub use shard::resolve_shard;

@@ -175,6 +175,13 @@ fn bad_scenarios_exit_2_naming_file_and_field() {
     let friction = scenario_in(d, "friction.toml", &format!("{SMALL}\n[table]\nfriction = 1.5\n"));
     expect_input_error(&["run", friction.to_str().unwrap(), "--dry-run"], "friction.toml", "table.friction");
     expect_input_error(&["run", "no/such/scenario.toml", "--dry-run"], "no/such/scenario.toml", "");
+    // A twin must share a name with the target, and a group's names must be the target's.
+    let twin =
+        scenario_in(d, "twin.toml", &SMALL.replace("target = \"apple\",", "target = \"apple\", twin = \"banana\","));
+    expect_input_error(&["run", twin.to_str().unwrap(), "--dry-run"], "twin.toml", "trials.groups[0].twin");
+    let names =
+        scenario_in(d, "names.toml", &SMALL.replace("target = \"apple\",", "target = \"apple\", names = [\"pear\"],"));
+    expect_input_error(&["run", names.to_str().unwrap(), "--dry-run"], "names.toml", "trials.groups[0].names");
 }
 
 #[test]
@@ -212,6 +219,70 @@ fn run_smoke(out: &Path, extra: &[&str]) {
     args.extend_from_slice(extra);
     let o = graspbench(&args);
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn a_run_killed_midway_resumes_without_repeating_or_losing_a_trial() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (killed, whole) = (tmp.path().join("killed"), tmp.path().join("whole"));
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "run",
+            "scenarios/paper-table4.toml",
+            "--grounding",
+            "oracle",
+            "--grasps",
+            "oracle",
+            "--trials",
+            "12",
+            "--jobs",
+            "1",
+            "--out",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .chain([out.display().to_string()])
+        .collect()
+    };
+    let mut child = Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args(&killed))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it once some but not all trials are on disk.
+    let trials = killed.join("trials.jsonl");
+    let start = std::time::Instant::now();
+    loop {
+        let n = std::fs::read_to_string(&trials).map(|t| t.lines().count()).unwrap_or(0);
+        if n >= 2 || start.elapsed().as_secs() > 60 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let done = records(&killed).len();
+    assert!((2..12).contains(&done), "killed after {done} of 12 trials");
+    let o = Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args(&killed))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = Command::new(env!("CARGO_BIN_EXE_graspbench"))
+        .args(args(&whole))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let resumed = records(&killed);
+    let indices: Vec<usize> = resumed.iter().map(|r| r.index).collect();
+    let mut unique = indices.clone();
+    unique.dedup();
+    assert_eq!(indices, unique, "no trial twice");
+    assert_eq!(resumed, records(&whole));
 }
 
 #[test]

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use graspbench::execution::observe::{camera_look_at, observation_configuration};
 use graspbench::execution::{ArmDriver, Execution, ExecutionSettings, execute, plan_grasp};
-use graspbench::geometry::{Material, TriMesh};
+use graspbench::geometry::TriMesh;
 use graspbench::judge::FailureKind;
 use graspbench::math::{Pose3, Vec3};
 use graspbench::perception::grasp::Grasp;
@@ -24,17 +24,7 @@ fn base() -> Pose3 {
 }
 
 fn asset(name: &str, mesh: TriMesh, mass_kg: f32, friction: f32) -> Arc<ObjectAsset> {
-    let z0 = mesh.aabb().min.z;
-    let mesh = mesh.transformed(&Pose3::from_translation(Vec3::new(0.0, 0.0, -z0)));
-    Arc::new(ObjectAsset {
-        name: name.into(),
-        collision_parts: vec![mesh.clone()],
-        visual: Arc::new(mesh),
-        material: Material::plain([0.8, 0.1, 0.1]),
-        mass_kg,
-        friction,
-        restitution: 0.0,
-    })
+    ObjectAsset::from_convex_mesh(name, mesh, mass_kg, friction)
 }
 
 /// A full 12 oz can: 0.066 m across, 0.122 m high, 0.37 kg.
@@ -135,4 +125,17 @@ fn approaching_through_a_neighbour_is_a_collision() {
     let e = run(&robot, &mut scene, q_obs, 0, &grasp, &gripper);
     assert_eq!(e.verdict.failure, Some(FailureKind::Collision), "{:?}", e.verdict);
     assert_eq!(e.verdict.evidence.first_struck.as_deref(), Some("block"));
+}
+
+#[test]
+fn a_grasp_out_of_reach_is_unreachable_with_the_reason() {
+    let robot = robot();
+    let gripper = Gripper::default();
+    let (scene, q_obs) = scene_with(&robot, vec![(can(), [0.0, 0.0])], &gripper);
+    let driver = ArmDriver::new(&robot, &scene, base(), q_obs);
+    // 1.8 m ahead of the base: beyond the KR5's 1.41 m reach.
+    let grasp = top_down(Vec3::new(0.9, 0.0, 0.06), 0.066, Vec3::Y);
+    let err = plan_grasp(&driver, &grasp, &Motion::default(), 0.5).unwrap_err();
+    assert_eq!(err.motion, "pregrasp");
+    assert!(err.reason.contains("reach"), "{}", err.reason);
 }

@@ -80,6 +80,8 @@ fn every_preset_gives_boxes_masks_and_token_maps_of_the_right_shapes() {
         assert_eq!(out.coarse_logits.dims(), &[2, tr * tc]);
         let (sr, sc) = cfg.stem_grid();
         assert_eq!(out.token_class_logits.dims(), &[2, sr * sc, cfg.aux_classes]);
+        assert_eq!(out.visual_class_logits.dims(), &[2, tr * tc, cfg.aux_classes]);
+        assert_eq!(out.query_class_logits.dims(), &[2, cfg.aux_classes]);
         let b: Vec<Vec<f32>> = out.boxes.to_vec2().unwrap();
         for r in b {
             assert!(r[0] <= r[2] && r[1] <= r[3], "{preset:?}: box {r:?}");
@@ -194,6 +196,30 @@ fn hybrid_dyt_block_equals_the_hand_computed_value() {
             let f = w2[c][0] * h[0] + w2[c][1] * h[1];
             let want = dyt(y[i][c] + f);
             assert!((got[i][c] - want).abs() < 1e-5, "({i},{c}): {} vs {want}", got[i][c]);
+        }
+    }
+}
+
+/// The coarse map's category-match term is `log sum_c P(token is c) P(query means c)` over the
+/// object classes: switching it off changes each logit by exactly that amount.
+#[test]
+fn class_match_adds_the_log_of_the_class_agreement_to_the_coarse_map() {
+    let (map, with, mut cfg) = build(NormPreset::Prenorm);
+    let t = toy(&cfg);
+    cfg.class_match = false;
+    let without = GroundingModel::load(VarBuilder::from_varmap(&map, DType::F32, &Device::Cpu), &cfg).unwrap();
+    let a = with.forward(&t.images, &t.ids, &t.valid).unwrap();
+    let b = without.forward(&t.images, &t.ids, &t.valid).unwrap();
+    let soft = |x: &Tensor| candle_nn::ops::softmax(x, candle_core::D::Minus1).unwrap();
+    let pv: Vec<Vec<Vec<f32>>> = soft(&a.visual_class_logits).to_vec3().unwrap();
+    let pq: Vec<Vec<f32>> = soft(&a.query_class_logits).to_vec2().unwrap();
+    let (ca, cb): (Vec<Vec<f32>>, Vec<Vec<f32>>) =
+        (a.coarse_logits.to_vec2().unwrap(), b.coarse_logits.to_vec2().unwrap());
+    for i in 0..2 {
+        for k in 0..ca[i].len() {
+            let agree: f32 = (1..cfg.aux_classes).map(|c| pv[i][k][c] * pq[i][c]).sum();
+            let want = cb[i][k] + (agree + 1e-4).ln();
+            assert!((ca[i][k] - want).abs() < 1e-4, "({i},{k}): {} vs {want}", ca[i][k]);
         }
     }
 }

@@ -23,7 +23,7 @@ use crate::perception::grounding::preprocess::{INPUT_HEIGHT, INPUT_WIDTH, downsc
 use crate::rng::{Stream, TrialRng, trial_rng, trial_seed};
 use crate::scenario::PlanObject;
 use crate::scenario::TrialPlan;
-use crate::scenario::plan::place;
+use crate::scenario::plan::{image_right_axis, place};
 use crate::scene::settle;
 use crate::scene::view::render_scene;
 use crate::sensor::{Frame, Lighting, Renderer};
@@ -236,7 +236,17 @@ fn generate_scene(
                 names
             }
         };
-        let Ok(placements) = place(&harness.scenario, plan_objects, &names, seed, index as usize) else { continue };
+        let Ok(placements) = place(
+            &harness.scenario,
+            plan_objects,
+            &names,
+            false,
+            image_right_axis(&harness.scenario),
+            seed,
+            index as usize,
+        ) else {
+            continue;
+        };
         let plan = TrialPlan {
             index: index as usize,
             group: "dataset".into(),

@@ -3,6 +3,7 @@
 
 use rapier3d::prelude::SharedShape;
 
+use crate::geometry::Aabb;
 use crate::math::{Pose3, Vec3, to_f32};
 use crate::robot::Robot;
 use crate::scene::robot_links::shared_shape;
@@ -97,6 +98,21 @@ impl GripperModel {
                 _ => (p, s),
             })
             .collect()
+    }
+
+    /// The bounding box of every shape in the tcp frame, each finger opened `per_finger_m`
+    /// and every box grown by `margin_m`: exact for the gripper's boxes, which are aligned
+    /// with the tcp frame. What model-free checks test points against.
+    pub fn aabbs_at(&self, per_finger_m: f32, margin_m: f32) -> Vec<Aabb> {
+        let grow = |pose: &Pose3, shape: &SharedShape, shift: Vec3| {
+            let b = shape.compute_aabb(pose);
+            Aabb { min: b.mins + shift - Vec3::splat(margin_m), max: b.maxs + shift + Vec3::splat(margin_m) }
+        };
+        let mut out: Vec<Aabb> = self.body.iter().map(|(p, s)| grow(p, s, Vec3::ZERO)).collect();
+        for (shapes, dir) in &self.fingers {
+            out.extend(shapes.iter().map(|(p, s)| grow(p, s, *dir * per_finger_m)));
+        }
+        out
     }
 
     /// The largest opening between the pads, metres.

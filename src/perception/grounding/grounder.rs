@@ -42,6 +42,20 @@ impl Prediction {
     pub fn mask_pixels(&self) -> usize {
         self.mask.iter().filter(|&&m| m).count()
     }
+
+    /// The mask scaled (nearest) to a frame of `width` x `height`, an integer multiple of the
+    /// input size.
+    pub fn mask_at(&self, width: usize, height: usize) -> Vec<bool> {
+        let (fx, fy) = ((width / self.width).max(1), (height / self.height).max(1));
+        let mut out = vec![false; width * height];
+        for y in 0..height {
+            let row = (y / fy).min(self.height - 1) * self.width;
+            for x in 0..width {
+                out[y * width + x] = self.mask[row + (x / fx).min(self.width - 1)];
+            }
+        }
+        out
+    }
 }
 
 /// The loaded model and tokenizer.
@@ -176,6 +190,9 @@ mod tests {
         seg[5] = 41;
         seg[2] = 41;
         assert_eq!(picked_instance(&p, &seg, 4, &[40, 41]), Some(40));
+        let big = p.mask_at(4, 4);
+        assert_eq!(big.iter().filter(|&&m| m).count(), 8);
+        assert!(big[0] && big[3] && big[7] && !big[8]);
         let empty = Prediction { mask: vec![false; 4], ..p };
         assert_eq!(picked_instance(&empty, &seg, 4, &[40, 41]), None);
     }

@@ -15,6 +15,7 @@ pub mod norm;
 pub mod optimizer;
 pub mod preprocess;
 pub mod query;
+pub mod seeded_init;
 pub mod text_encoder;
 pub mod tokenizer;
 pub mod train;

@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use candle_core::{DType, Device};
-use candle_nn::{VarBuilder, VarMap};
+use candle_core::Device;
+use candle_nn::VarMap;
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
@@ -19,6 +19,7 @@ use super::eval::evaluate;
 use super::loss::{LossWeights, TERM_NAMES, losses};
 use super::model::GroundingModel;
 use super::optimizer::{AdamW, AdamWSettings};
+use super::seeded_init::SeededVarMap;
 use super::tokenizer::TextTokenizer;
 use crate::dataset::grounding::GroundingSplit;
 use crate::rng::{Stream, trial_rng};
@@ -39,11 +40,11 @@ pub struct TrainOptions {
     pub steps: Option<usize>,
     /// Expressions per step (default 16).
     pub batch: usize,
-    /// Peak learning rate (default 8e-4).
+    /// Peak learning rate (default 1e-3).
     pub lr: f64,
     /// Linear warm-up steps (default 150).
     pub warmup_steps: usize,
-    /// The seed of initialisation-independent choices (the epoch orders).
+    /// The seed of the initial weights and of the epoch orders.
     pub seed: u64,
     /// Seconds between checkpoints (default 300).
     pub checkpoint_every_s: f64,
@@ -67,7 +68,7 @@ impl TrainOptions {
             minutes: Some(55.0),
             steps: None,
             batch: 16,
-            lr: 8e-4,
+            lr: 1e-3,
             warmup_steps: 150,
             seed: 1,
             checkpoint_every_s: 300.0,
@@ -219,7 +220,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         .unwrap_or_else(|_| "unknown".into());
 
     let vars = VarMap::new();
-    let vb = VarBuilder::from_varmap(&vars, DType::F32, &dev);
+    let vb = SeededVarMap::builder(&vars, opts.seed, &dev);
     let model = GroundingModel::load(vb, &cfg)?;
     let mut optimizer = AdamW::new(&vars, AdamWSettings::default())?;
     let mut state = if files.state.exists() && files.checkpoint.exists() {
