@@ -39,17 +39,20 @@ pub enum Command {
     /// Render a trial's settled scene from the observation pose: RGB, depth, segmentation,
     /// point cloud and camera files.
     Render(RenderArgs),
-    /// Write a rendered data set: scenes, views, clouds with object ids, labels.
+    /// Write a rendered data set: grounding (scenes, referring expressions, boxes, masks and
+    /// the tokenizer) or grasps (scenes, views, clouds with object ids, labels).
     Dataset(DatasetArgs),
-    /// Train a model (grasps: the learned detector on rendered scenes).
+    /// Train a model: the grounding model on a generated data set, or the learned grasp
+    /// detector on rendered scenes.
     Train(TrainArgs),
-    /// Measure a perception stage on rendered scenes (the paper's Tables 2 and 3 for grasps).
+    /// Measure a perception stage on rendered data (the paper's Table 1 for grounding, Tables
+    /// 2 and 3 for grasps).
     Eval(EvalArgs),
     /// Open a trial's MCAP trace in the Rerun viewer, or convert it to a Rerun recording.
     View(ViewArgs),
 }
 
-// ---- `dataset` and `eval` (grasps: issue 6) ----
+// ---- `dataset`, `train` and `eval` (grounding: issue 7; grasps: issue 6) ----
 
 /// Arguments of `graspbench dataset`.
 #[derive(Debug, Args)]
@@ -62,8 +65,33 @@ pub struct DatasetArgs {
 /// The data sets.
 #[derive(Debug, Subcommand)]
 pub enum DatasetKind {
+    /// RoboRefIt-like scenes with referring expressions, boxes and masks, and the tokenizer.
+    Grounding(GroundingDatasetArgs),
     /// Grasp scenes of the seen, similar and novel splits with force-closure labels.
     Grasp(GraspDatasetArgs),
+}
+
+/// Arguments of `graspbench dataset grounding`.
+#[derive(Debug, Args)]
+pub struct GroundingDatasetArgs {
+    /// The output folder (under data/, which git ignores).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The seed of every scene, camera, light and expression.
+    #[arg(long, default_value_t = 7)]
+    pub seed: u64,
+    /// How many images.
+    #[arg(long, value_enum, default_value = "full")]
+    pub size: crate::dataset::grounding::DatasetSize,
+    /// The scenario whose objects, table, robot and camera the scenes use.
+    #[arg(long, default_value = "scenarios/grounding-data.toml")]
+    pub scenario: PathBuf,
+    /// The general English word list added to the tokenizer's corpus.
+    #[arg(long, default_value = "assets/text/common-english.txt")]
+    pub words: PathBuf,
+    /// The tokenizer's vocabulary size.
+    #[arg(long, default_value_t = 2000)]
+    pub vocab: usize,
 }
 
 /// Arguments of `graspbench dataset grasp`.
@@ -89,6 +117,52 @@ pub struct GraspDatasetArgs {
     pub labels: PathBuf,
 }
 
+/// Arguments of `graspbench train grounding`.
+#[derive(Debug, Args)]
+pub struct GroundingTrainArgs {
+    /// The normalisation of the visual-language encoder.
+    #[arg(long, value_enum, default_value = "dyt")]
+    pub preset: crate::perception::grounding::NormPreset,
+    /// Wall-time budget, minutes (the learning rate decays over it; a resumed run counts its
+    /// earlier time).
+    #[arg(long, default_value_t = 55.0)]
+    pub minutes: f64,
+    /// Train a fixed number of steps instead of a time budget.
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// The data set's folder.
+    #[arg(long, default_value = "data/grounding")]
+    pub data: PathBuf,
+    /// Checkpoints, loss curve and state (default: results/train/grounding-PRESET); resumed
+    /// when it holds a checkpoint.
+    #[arg(long)]
+    pub work: Option<PathBuf>,
+    /// Where the weights, their configuration and the tokenizer go.
+    #[arg(long, default_value = "assets/models")]
+    pub out: PathBuf,
+    /// Expressions per step.
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Peak learning rate.
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    /// The seed of the initial weights and of the epoch orders.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Initial gamma of the DyT after each hybrid block's FFN sum (1 as the DyT paper; 2 keeps
+    /// the residual stream at unit gain).
+    #[arg(long, default_value_t = 1.0)]
+    pub dyt_gamma: f64,
+    /// Train on the first N expressions of the training split only (a diagnostic: a model
+    /// that cannot overfit a few dozen examples has a bug).
+    #[arg(long)]
+    pub train_limit: Option<usize>,
+    /// CPU threads of candle's pools (default: 1; on the shared 2-core machine one thread
+    /// trained 2-3 times as fast as two, see `main.rs`).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
 /// Arguments of `graspbench eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
@@ -100,8 +174,39 @@ pub struct EvalArgs {
 /// The measurements.
 #[derive(Debug, Subcommand)]
 pub enum EvalKind {
+    /// Grounding: TD, OS, parameters and CPU latency of the trained presets (Table 1).
+    Grounding(GroundingEvalArgs),
     /// Grasp detection: AP, AP0.8, AP0.4 and APs/APm/APl as graspnetAPI computes them.
     Grasp(GraspEvalArgs),
+}
+
+/// Arguments of `graspbench eval grounding`.
+#[derive(Debug, Args)]
+pub struct GroundingEvalArgs {
+    /// The split: testA (seen objects, new scenes) or testB (held-out objects and phrasings).
+    #[arg(long, default_value = "testA", value_parser = ["testA", "testB", "train"])]
+    pub split: String,
+    /// The data set's folder.
+    #[arg(long, default_value = "data/grounding")]
+    pub data: PathBuf,
+    /// The models folder.
+    #[arg(long, default_value = "assets/models")]
+    pub models: PathBuf,
+    /// Presets to evaluate (default: every one trained).
+    #[arg(long, value_enum)]
+    pub preset: Vec<crate::perception::grounding::NormPreset>,
+    /// Evaluate only the first N expressions.
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Timed runs of the latency measurement.
+    #[arg(long, default_value_t = 30)]
+    pub latency_runs: usize,
+    /// CPU threads of candle's pools (default: 1, as training; see `main.rs`).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Print JSON instead of a Markdown table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `graspbench eval grasp`.
@@ -146,6 +251,8 @@ pub struct TrainArgs {
 /// The models.
 #[derive(Debug, Subcommand)]
 pub enum TrainKind {
+    /// The vision-language grounding model, on `graspbench dataset grounding` data.
+    Grounding(GroundingTrainArgs),
     /// The learned grasp detector, on rendered `seen` scenes of a training seed.
     Grasp(GraspTrainArgs),
 }
@@ -376,12 +483,15 @@ pub fn run(cli: Cli) -> ExitCode {
         Command::Bench(args) => commands::bench::run(&args),
         Command::Render(args) => commands::render::run(&args),
         Command::Dataset(args) => match &args.kind {
+            DatasetKind::Grounding(a) => commands::dataset_grounding::run(a),
             DatasetKind::Grasp(a) => commands::dataset::run_grasp(a),
         },
         Command::Train(args) => match &args.kind {
+            TrainKind::Grounding(a) => commands::train_grounding::run(a),
             TrainKind::Grasp(a) => commands::train::run_grasp(a),
         },
         Command::Eval(args) => match &args.kind {
+            EvalKind::Grounding(a) => commands::eval_grounding::run(a),
             EvalKind::Grasp(a) => commands::eval::run_grasp(a),
         },
         Command::View(args) => commands::view::run(&args),

@@ -88,8 +88,9 @@ pub trait TrialObserver {
     fn settled(&mut self, _scene: &Scene, _driver: &ArmDriver) {}
     /// The camera's frame at the observation pose (with sensor noise) and the camera.
     fn observed(&mut self, _frame: &Frame, _camera: &Camera) {}
-    /// What the grounding found: the target's mask and box in the camera's image.
-    fn grounded(&mut self, _region: &TargetRegion, _frame: &Frame) {}
+    /// The grounding's result in the camera frame: the target's box `[x0, y0, x1, y1]` and
+    /// mask (row-major) in frame pixels, `width` wide, and the name of the object it picked.
+    fn grounded(&mut self, _box_px: [f32; 4], _mask: &[bool], _width: usize, _picked: Option<&str>) {}
     /// The candidates on the target and the index of the one executed.
     fn grasps(&mut self, _candidates: &[Grasp], _chosen: Option<usize>) {}
     /// After every physics step of the execution.
@@ -205,13 +206,22 @@ fn trial_body(
                     },
                 );
             }
-            observer.grounded(&TargetRegion { box_px: mask_box(&mask, frame.width), mask: &mask }, &frame);
+            let box_px = mask_box(&mask, frame.width).unwrap_or([0.0; 4]);
+            observer.grounded(box_px, &mask, frame.width as usize, Some(&plan.target));
             (target, mask)
         }
-        Grounding::Learned => {
-            return error("grounding `learned` needs the vision-language model (issue 7), not built yet".into());
-        }
+        Grounding::Learned => match learned_target(&scene, &frame, &plan.instruction, observer, timings) {
+            Ok(LearnedPick::Object(i, mask)) => (i, mask),
+            Ok(LearnedPick::Nothing(detail)) => {
+                return Verdict::failure(
+                    FailureKind::NoTarget,
+                    Evidence { phase: Some("grounding".into()), detail: Some(detail), ..Default::default() },
+                );
+            }
+            Err(e) => return error(format!("grounding: {e}")),
+        },
     };
+    let true_target = scene.object_index(&plan.target).expect("the plan's target is in the scene");
 
     // Grasp detection on the target.
     let t = Instant::now();
@@ -347,5 +357,61 @@ fn trial_body(
     let execution = execute(&mut scene, &mut driver, target, &planned, settings, &mut on_step);
     timings.insert("physics".into(), ms(t));
     record.phases.extend(execution.phases);
+    if target != true_target {
+        // The grounding picked another object and the grasp went to it: whatever became of
+        // that grasp, the instruction's object was not the one grasped.
+        let picked = scene.objects[target].asset.name.clone();
+        let outcome = execution.verdict.failure.map(|f| f.name().to_string()).unwrap_or_else(|| "lifted".into());
+        let mut evidence = execution.verdict.evidence;
+        evidence.phase = Some("grounding".into());
+        evidence.detail =
+            Some(format!("grounding picked `{picked}`, not `{}`; the grasp on it: {outcome}", plan.target));
+        return Verdict::failure(FailureKind::WrongObject, evidence);
+    }
     execution.verdict
+}
+
+// --- Learned grounding (issue 7) ---
+
+/// What the learned grounding picked.
+enum LearnedPick {
+    /// The scene object under most of the predicted mask, and the mask at the frame's size.
+    Object(usize, Vec<bool>),
+    /// Nothing: the mask is empty or lies on no object.
+    Nothing(String),
+}
+
+/// The paper's vision-language model on the observed RGB and the instruction (nothing else:
+/// rule 4). Its mask, scaled to the frame, is what the analytic detector filters the cloud by;
+/// the oracle detector needs an object rather than a mask, so the object whose true segment
+/// holds most of the predicted mask is handed to it (and to the wrong-object check). That
+/// bridge reads the segmentation only to name the object the model picked.
+fn learned_target(
+    scene: &Scene,
+    frame: &Frame,
+    instruction: &str,
+    observer: &mut dyn TrialObserver,
+    timings: &mut BTreeMap<String, f64>,
+) -> anyhow::Result<LearnedPick> {
+    use crate::perception::grounding::{picked_instance, shared_grounder};
+    let grounder = shared_grounder().map_err(anyhow::Error::msg)?;
+    let t = Instant::now();
+    let prediction = grounder.predict_frame(&frame.rgb, frame.width as usize, frame.height as usize, instruction)?;
+    timings.insert("grounding".into(), ms(t));
+    let (width, height) = (frame.width as usize, frame.height as usize);
+    let mask = prediction.mask_at(width, height);
+    let f = (width / prediction.width).max(1) as f32;
+    let box_px = prediction.box_px.map(|v| v * f);
+    if prediction.mask_pixels() == 0 {
+        observer.grounded(box_px, &mask, width, None);
+        return Ok(LearnedPick::Nothing("the predicted mask is empty".into()));
+    }
+    let ids: Vec<u16> = scene.objects.iter().map(|o| o.instance_id).collect();
+    let picked = picked_instance(&prediction, &frame.seg, width, &ids)
+        .map(|id| ids.iter().position(|&i| i == id).expect("a candidate"));
+    observer.grounded(box_px, &mask, width, picked.map(|i| scene.objects[i].asset.name.as_str()));
+    Ok(match picked {
+        Some(i) => LearnedPick::Object(i, mask),
+        None => LearnedPick::Nothing(format!("the predicted mask ({} px) lies on no object", prediction.mask_pixels())),
+    })
 }

@@ -7,6 +7,7 @@ mod assets;
 mod cli;
 mod execution;
 mod grasp_eval;
+mod grounding;
 mod robot;
 mod scenario;
 mod sensor;

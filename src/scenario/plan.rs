@@ -173,7 +173,8 @@ pub fn image_right_axis(scenario: &LoadedScenario) -> [f32; 2] {
     [dx / n, dy / n]
 }
 
-/// Samples drop poses by rejection: uniform in the region shrunk by each footprint, no two
+/// Samples drop poses by rejection (public for the grounding data-set generator, which draws
+/// its own object sets): uniform in the region shrunk by each footprint, no two
 /// footprints closer than the minimum gap. Restarts the whole scene when one object finds no
 /// place, so that the result does not depend on a lucky order.
 ///
@@ -181,7 +182,7 @@ pub fn image_right_axis(scenario: &LoadedScenario) -> [f32; 2] {
 /// `placement.twin_gap_m` from the target's, to the left or the right of it in the image
 /// (within 20 degrees of `image_right`), so that the two are told apart by side when their
 /// colours do not differ.
-fn place(
+pub fn place(
     scenario: &LoadedScenario,
     objects: &BTreeMap<String, PlanObject>,
     names: &[String],

@@ -1,11 +1,13 @@
 //! graspbench's data as Foxglove messages (the `foxglove` crate's Protobuf types): poses,
-//! transforms, camera calibration, images, point clouds, grasps and meshes.
+//! transforms, camera calibration, images, point clouds, grasps, meshes and the grounding's
+//! mask and box.
 
 use foxglove::bytes::Bytes;
 use foxglove::messages::{
-    CameraCalibration, Color, CompressedImage, FrameTransform, FrameTransforms, LinePrimitive, PackedElementField,
-    Point3, PointCloud, Pose, PoseInFrame, PosesInFrame, Quaternion, RawImage, SceneEntity, TriangleListPrimitive,
-    Vector3, line_primitive, packed_element_field::NumericType,
+    CameraCalibration, Color, CompressedImage, FrameTransform, FrameTransforms, ImageAnnotations, LinePrimitive,
+    PackedElementField, Point2, Point3, PointCloud, PointsAnnotation, Pose, PoseInFrame, PosesInFrame, Quaternion,
+    RawImage, SceneEntity, TriangleListPrimitive, Vector3, line_primitive, packed_element_field::NumericType,
+    points_annotation,
 };
 use image::codecs::png::{CompressionType, FilterType, PngEncoder};
 use image::{ExtendedColorType, ImageEncoder};
@@ -113,17 +115,35 @@ pub fn depth_mm(frame: &Frame, frame_id: &str, time_ns: u64) -> RawImage {
     }
 }
 
-/// A row-major mask as an 8-bit image (`mono8`): 255 where set, 0 elsewhere.
-pub fn mask_mono8(mask: &[bool], width: u32, height: u32, frame_id: &str, time_ns: u64) -> RawImage {
-    let data: Vec<u8> = mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+/// A boolean mask (row-major, `width` wide) as a `mono8` image: 255 inside, 0 outside.
+pub fn mask_mono8(mask: &[bool], width: usize, frame_id: &str, time_ns: u64) -> RawImage {
+    let height = mask.len() / width.max(1);
     RawImage {
         timestamp: Some(timestamp(time_ns)),
         frame_id: frame_id.into(),
-        width,
-        height,
+        width: width as u32,
+        height: height as u32,
         encoding: "mono8".into(),
-        step: width,
-        data: Bytes::from(data),
+        step: width as u32,
+        data: Bytes::from(mask.iter().map(|&m| if m { 255u8 } else { 0 }).collect::<Vec<u8>>()),
+    }
+}
+
+/// A box `[x0, y0, x1, y1]` in image pixels as a closed yellow outline.
+pub fn box_annotation(box_px: [f32; 4], time_ns: u64) -> ImageAnnotations {
+    let [x0, y0, x1, y1] = box_px.map(f64::from);
+    let corner = |x, y| Point2 { x, y };
+    ImageAnnotations {
+        timestamp: Some(timestamp(time_ns)),
+        points: vec![PointsAnnotation {
+            timestamp: Some(timestamp(time_ns)),
+            r#type: points_annotation::Type::LineLoop as i32,
+            points: vec![corner(x0, y0), corner(x1, y0), corner(x1, y1), corner(x0, y1)],
+            outline_color: Some(colour([255, 220, 0])),
+            thickness: 2.0,
+            ..Default::default()
+        }],
+        ..Default::default()
     }
 }
 

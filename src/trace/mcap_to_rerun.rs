@@ -11,16 +11,16 @@ use std::path::Path;
 
 use anyhow::Context;
 use foxglove::messages::{
-    CameraCalibration, CompressedImage, FrameTransform, FrameTransforms, Log, PointCloud, Pose, PosesInFrame, RawImage,
-    SceneUpdate, line_primitive, log::Level,
+    CameraCalibration, CompressedImage, FrameTransform, FrameTransforms, ImageAnnotations, Log, PointCloud, Pose,
+    PosesInFrame, RawImage, SceneUpdate, line_primitive, log::Level,
 };
 use prost::Message as _;
 use rerun::{
-    Arrows3D, Color, DepthImage, EncodedImage, Image, LineStrips3D, Mesh3D, Pinhole, Points3D, Quaternion,
-    RecordingStream, TextLog, TextLogLevel, TimeCell, Transform3D, ViewCoordinates,
+    Arrows3D, Color, DepthImage, EncodedImage, Image, LineStrips2D, LineStrips3D, Mesh3D, Pinhole, Points3D,
+    Quaternion, RecordingStream, TextLog, TextLogLevel, TimeCell, Transform3D, ViewCoordinates,
 };
 
-use super::frames::WORLD_FRAME;
+use super::frames::{CAMERA_FRAME, WORLD_FRAME};
 use super::rerun_trace::TIMELINE;
 use crate::geometry::TriMesh;
 use crate::math::Vec3;
@@ -143,6 +143,23 @@ impl Converter {
                 self.rec.log(path, &EncodedImage::from_file_contents(image.data.to_vec()))?;
             }
             "foxglove.RawImage" => return self.raw_image(RawImage::decode(data)?, topic, time_ns),
+            "foxglove.ImageAnnotations" => {
+                // Outlines on the camera's image (ImageAnnotations name no frame: the camera's).
+                let strips: Vec<Vec<[f32; 2]>> = ImageAnnotations::decode(data)?
+                    .points
+                    .iter()
+                    .map(|a| {
+                        let mut strip: Vec<[f32; 2]> = a.points.iter().map(|p| [p.x as f32, p.y as f32]).collect();
+                        if let Some(&first) = strip.first() {
+                            strip.push(first);
+                        }
+                        strip
+                    })
+                    .collect();
+                let path = format!("{}/{}", self.frame_path(CAMERA_FRAME), last_segment(topic));
+                self.at(time_ns);
+                self.rec.log(path, &LineStrips2D::new(strips))?;
+            }
             "foxglove.PointCloud" => return self.point_cloud(PointCloud::decode(data)?, topic, time_ns),
             "foxglove.PosesInFrame" => {
                 let poses = PosesInFrame::decode(data)?;

@@ -9,7 +9,8 @@
 //! | `/camera/rgb` | `foxglove.CompressedImage` | the observed colour image, PNG |
 //! | `/camera/depth` | `foxglove.RawImage` | the observed depth, `16UC1` millimetres (0 = none) |
 //! | `/camera/cloud` | `foxglove.PointCloud` | the depth back-projected into `world`, coloured, every 4th pixel of every 4th row |
-//! | `/camera/target_mask` | `foxglove.RawImage` | the grounded target's mask, `mono8` (255 on the target) |
+//! | `/camera/grounding/mask` | `foxglove.RawImage` | the grounding's mask of the target, `mono8` (255 inside), frame `camera` |
+//! | `/camera/grounding/box` | `foxglove.ImageAnnotations` | the grounding's box of the target on the colour image |
 //! | `/grasps/candidates` | `foxglove.PosesInFrame` | the candidate grasps on the target (GraspNet frame: x along the approach) |
 //! | `/grasps/chosen` | `foxglove.PosesInFrame` | the executed grasp |
 //! | `/grasps/markers` | `foxglove.SceneUpdate` | gripper outlines: candidates coloured by score, the executed one in cyan |
@@ -32,7 +33,6 @@ use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
-use crate::selection::TargetRegion;
 use crate::sensor::{Camera, Frame};
 use crate::trace::colours::linear_to_srgb8;
 use crate::trial::TrialObserver;
@@ -53,8 +53,10 @@ pub mod topics {
     pub const DEPTH: &str = "/camera/depth";
     /// The point cloud.
     pub const CLOUD: &str = "/camera/cloud";
-    /// The grounded target's mask (`mono8`, 255 on the target).
-    pub const TARGET_MASK: &str = "/camera/target_mask";
+    /// The grounding's mask of the target.
+    pub const GROUNDING_MASK: &str = "/camera/grounding/mask";
+    /// The grounding's box of the target.
+    pub const GROUNDING_BOX: &str = "/camera/grounding/box";
     /// Candidate grasp poses.
     pub const CANDIDATES: &str = "/grasps/candidates";
     /// The executed grasp's pose.
@@ -238,21 +240,20 @@ impl TrialObserver for McapTrace {
         });
     }
 
-    fn grounded(&mut self, region: &TargetRegion, frame: &Frame) {
+    fn grounded(&mut self, box_px: [f32; 4], mask: &[bool], width: usize, picked: Option<&str>) {
         self.write(|sink, state| {
             let t = state.time_ns;
-            sink.write(
-                topics::TARGET_MASK,
-                t,
-                &fm::mask_mono8(region.mask, frame.width, frame.height, CAMERA_FRAME, t),
-            )?;
-            let pixels = region.mask.iter().filter(|&&m| m).count();
-            let message = match region.box_px {
-                Some([u0, v0, u1, v1]) => {
-                    format!("grounded the target: {pixels} px, box u {u0:.0}..{u1:.0}, v {v0:.0}..{v1:.0}")
-                }
-                None => format!("grounded the target: {pixels} px, no box"),
-            };
+            sink.write(topics::GROUNDING_MASK, t, &fm::mask_mono8(mask, width, CAMERA_FRAME, t))?;
+            sink.write(topics::GROUNDING_BOX, t, &fm::box_annotation(box_px, t))?;
+            let pixels = mask.iter().filter(|&&m| m).count();
+            let message = format!(
+                "grounding: box [{:.0}, {:.0}, {:.0}, {:.0}] px, mask {pixels} px, on `{}`",
+                box_px[0],
+                box_px[1],
+                box_px[2],
+                box_px[3],
+                picked.unwrap_or("no object")
+            );
             log(sink, t, Level::Info, message)
         });
     }

@@ -5,7 +5,6 @@ use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
-use crate::selection::TargetRegion;
 use crate::sensor::{Camera, Frame};
 use crate::trial::TrialObserver;
 
@@ -26,8 +25,8 @@ impl TrialObserver for Observers<'_> {
     fn observed(&mut self, frame: &Frame, camera: &Camera) {
         self.all.iter_mut().for_each(|o| o.observed(frame, camera));
     }
-    fn grounded(&mut self, region: &TargetRegion, frame: &Frame) {
-        self.all.iter_mut().for_each(|o| o.grounded(region, frame));
+    fn grounded(&mut self, box_px: [f32; 4], mask: &[bool], width: usize, picked: Option<&str>) {
+        self.all.iter_mut().for_each(|o| o.grounded(box_px, mask, width, picked));
     }
     fn grasps(&mut self, candidates: &[Grasp], chosen: Option<usize>) {
         self.all.iter_mut().for_each(|o| o.grasps(candidates, chosen));

@@ -38,7 +38,6 @@ use crate::perception::grasp::Grasp;
 use crate::report::TrialRecord;
 use crate::scenario::TrialPlan;
 use crate::scene::Scene;
-use crate::selection::TargetRegion;
 use crate::sensor::writers::depth_to_millimetres;
 use crate::sensor::{Camera, Frame};
 use crate::trial::TrialObserver;
@@ -202,14 +201,15 @@ impl TrialObserver for RerunTrace {
         self.log_now(&self.path("world/cloud"), &points);
     }
 
-    fn grounded(&mut self, region: &TargetRegion, frame: &Frame) {
+    fn grounded(&mut self, box_px: [f32; 4], mask: &[bool], width: usize, picked: Option<&str>) {
         let camera_path = self.path(&format!("world/{CAMERA_FRAME}"));
-        let mask: Vec<u8> = region.mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
-        self.log_now(&format!("{camera_path}/target_mask"), &Image::from_l8(mask, [frame.width, frame.height]));
-        if let Some([u0, v0, u1, v1]) = region.box_px {
-            let b = Boxes2D::from_mins_and_sizes([(u0, v0)], [(u1 - u0, v1 - v0)]).with_labels(["target"]);
-            self.log_now(&format!("{camera_path}/target_box"), &b);
-        }
+        let height = mask.len() / width.max(1);
+        let image: Vec<u8> = mask.iter().map(|&m| if m { 255 } else { 0 }).collect();
+        self.log_now(&format!("{camera_path}/grounding/mask"), &Image::from_l8(image, [width as u32, height as u32]));
+        let [x0, y0, x1, y1] = box_px;
+        let b =
+            Boxes2D::from_mins_and_sizes([(x0, y0)], [(x1 - x0, y1 - y0)]).with_labels([picked.unwrap_or("no object")]);
+        self.log_now(&format!("{camera_path}/grounding/box"), &b);
     }
 
     fn grasps(&mut self, candidates: &[Grasp], chosen: Option<usize>) {

@@ -80,7 +80,8 @@ fn a_smoke_run_writes_one_complete_foxglove_trace_per_trial() {
         (topics::RGB, "foxglove.CompressedImage"),
         (topics::DEPTH, "foxglove.RawImage"),
         (topics::CLOUD, "foxglove.PointCloud"),
-        (topics::TARGET_MASK, "foxglove.RawImage"),
+        (topics::GROUNDING_MASK, "foxglove.RawImage"),
+        (topics::GROUNDING_BOX, "foxglove.ImageAnnotations"),
         (topics::CANDIDATES, "foxglove.PosesInFrame"),
         (topics::CHOSEN, "foxglove.PosesInFrame"),
         (topics::GRASP_MARKERS, "foxglove.SceneUpdate"),
@@ -104,11 +105,18 @@ fn a_smoke_run_writes_one_complete_foxglove_trace_per_trial() {
     assert!(logs[0].contains("grasp the"), "{logs:?}");
     assert!(logs.iter().any(|l| l == "phase lift"), "{logs:?}");
     assert!(logs.last().unwrap().starts_with("success") || logs.last().unwrap().starts_with("failure"), "{logs:?}");
+    // The grounding's mask (oracle grounding here: the target's true pixels) at the frame's size.
+    let mask = RawImage::decode(&all.iter().find(|m| m.0 == topics::GROUNDING_MASK).unwrap().3[..]).unwrap();
+    assert_eq!(mask.encoding, "mono8");
+    assert_eq!(mask.data.len(), (mask.width * mask.height) as usize);
+    let inside = mask.data.iter().filter(|&&v| v == 255).count();
+    assert!(inside > 100 && inside < mask.data.len() / 4, "{inside} mask pixels");
+    assert!(logs.iter().any(|l| l.starts_with("grounding: box")), "{logs:?}");
     let cloud = PointCloud::decode(&all.iter().find(|m| m.0 == topics::CLOUD).unwrap().3[..]).unwrap();
     let points = cloud.data.len() / cloud.point_stride as usize;
     assert!(points > 1_000 && points < 100_000, "{points} points");
     // The grounded mask: one byte a pixel, some of them on the target.
-    let mask = RawImage::decode(&all.iter().find(|m| m.0 == topics::TARGET_MASK).unwrap().3[..]).unwrap();
+    let mask = RawImage::decode(&all.iter().find(|m| m.0 == topics::GROUNDING_MASK).unwrap().3[..]).unwrap();
     assert_eq!((mask.encoding.as_str(), mask.data.len()), ("mono8", (mask.width * mask.height) as usize));
     let on = mask.data.iter().filter(|&&b| b == 255).count();
     assert!(on > 100 && on < mask.data.len() / 4, "{on} target pixels");

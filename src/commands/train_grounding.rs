@@ -1,0 +1,104 @@
+//! `graspbench train grounding [--preset dyt|prenorm|postnorm] [--minutes M] [--data DIR]`:
+//! trains the grounding model on the CPU (resuming its work folder), then writes the weights,
+//! their configuration and the tokenizer into the models folder.
+
+use anyhow::Context;
+use serde::Serialize;
+
+use crate::cli::GroundingTrainArgs;
+use crate::perception::grounding::grounder::ModelFile;
+use crate::perception::grounding::train::{TrainOptions, train};
+
+/// Runs the command.
+pub fn run(args: &GroundingTrainArgs) -> anyhow::Result<()> {
+    grounding(args)
+}
+
+/// How shipped weights were made (`grounding-PRESET.provenance.json` beside them).
+#[derive(Debug, Serialize)]
+struct Provenance {
+    /// The command line.
+    command: String,
+    /// The data set (its manifest's seed and size).
+    data: String,
+    /// The seed of the epoch orders.
+    seed: u64,
+    /// Optimiser steps.
+    steps: usize,
+    /// Passes over the training expressions (steps x batch / expressions).
+    epochs: f64,
+    /// Expressions per step.
+    batch: usize,
+    /// Training wall time, seconds (all sessions of a resumed run).
+    wall_s: f64,
+    /// CPU threads of candle's pools.
+    threads: usize,
+    /// The machine's 1-minute load average when training started and ended (other jobs share
+    /// the 2 cores: above 2 means this run got less than both).
+    load_average_start: Option<f64>,
+    /// See `load_average_start`.
+    load_average_end: Option<f64>,
+    /// The harness version.
+    harness_version: String,
+}
+
+/// The 1-minute load average (Linux), if readable.
+fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg").ok()?.split_whitespace().next()?.parse().ok()
+}
+
+fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
+    let work = args
+        .work
+        .clone()
+        .unwrap_or_else(|| std::path::PathBuf::from("results/train").join(format!("grounding-{}", args.preset.name())));
+    let mut opts = TrainOptions::new(args.preset, args.data.clone(), work.clone());
+    opts.minutes = if args.steps.is_some() { None } else { Some(args.minutes) };
+    opts.steps = args.steps;
+    opts.batch = args.batch;
+    opts.lr = args.lr;
+    opts.seed = args.seed;
+    opts.train_limit = args.train_limit;
+    let mut cfg = crate::perception::grounding::GroundingConfig::preset(args.preset, 0, 0);
+    cfg.dyt_gamma_init = args.dyt_gamma;
+    opts.config = Some(cfg);
+    let load_start = load_average();
+    let trained = train(&opts)?;
+    std::fs::create_dir_all(&args.out).with_context(|| args.out.display().to_string())?;
+    let stem = format!("grounding-{}", args.preset.name());
+    let weights = args.out.join(format!("{stem}.safetensors"));
+    trained.vars.save(&weights).with_context(|| weights.display().to_string())?;
+    let meta = ModelFile { config: trained.state.config.clone(), classes: trained.classes.names.clone() };
+    std::fs::write(args.out.join(format!("{stem}.json")), serde_json::to_string_pretty(&meta)?)?;
+    let tokenizer = args.out.join("tokenizer.json");
+    if tokenizer != trained.tokenizer_path {
+        std::fs::copy(&trained.tokenizer_path, &tokenizer)
+            .with_context(|| format!("copying {} to {}", trained.tokenizer_path.display(), tokenizer.display()))?;
+    }
+    let s = &trained.state;
+    std::fs::copy(work.join("state.json"), args.out.join(format!("{stem}.state.json")))?;
+    let provenance = Provenance {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        data: s.data.clone(),
+        seed: s.seed,
+        steps: s.step,
+        epochs: s.step as f64 * s.batch as f64 / trained.train_expressions.max(1) as f64,
+        batch: s.batch,
+        wall_s: s.elapsed_s,
+        threads: args.threads,
+        load_average_start: load_start,
+        load_average_end: load_average(),
+        harness_version: env!("CARGO_PKG_VERSION").to_string(),
+    };
+    std::fs::write(args.out.join(format!("{stem}.provenance.json")), serde_json::to_string_pretty(&provenance)?)?;
+    println!(
+        "trained {}: {} steps, {} epochs started, {:.1} min; wrote {} (loss curve: {})",
+        args.preset.name(),
+        s.step,
+        s.epoch + 1,
+        s.elapsed_s / 60.0,
+        weights.display(),
+        work.join("loss.csv").display()
+    );
+    Ok(())
+}
