@@ -174,17 +174,17 @@ impl GroundingConfig {
     /// Checks that the sizes fit together.
     pub fn validate(&self) -> Result<(), String> {
         let p = self.token_patch();
-        if self.image_width % p != 0
-            || self.image_height % p != 0
-            || self.image_width % 2 != 0
-            || self.image_height % 2 != 0
+        if !self.image_width.is_multiple_of(p)
+            || !self.image_height.is_multiple_of(p)
+            || !self.image_width.is_multiple_of(2)
+            || !self.image_height.is_multiple_of(2)
         {
             return Err(format!(
                 "the image {}x{} is not a whole number of {p}-pixel tokens",
                 self.image_width, self.image_height
             ));
         }
-        if self.d_model % self.heads != 0 {
+        if self.heads == 0 || !self.d_model.is_multiple_of(self.heads) {
             return Err(format!("d_model {} is not a multiple of heads {}", self.d_model, self.heads));
         }
         if self.vocab_size == 0 || self.max_tokens < 3 {

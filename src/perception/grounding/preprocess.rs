@@ -46,7 +46,7 @@ pub fn downscale_rgb(rgb: &[u8], width: usize, height: usize) -> Result<Vec<u8>,
 
 /// The downscale factor from `width` x `height` to the model's input.
 pub fn factor(width: usize, height: usize) -> Result<usize, String> {
-    if width == 0 || width % INPUT_WIDTH != 0 || height != width / INPUT_WIDTH * INPUT_HEIGHT {
+    if width == 0 || !width.is_multiple_of(INPUT_WIDTH) || height != width / INPUT_WIDTH * INPUT_HEIGHT {
         return Err(format!(
             "the grounding model takes images that scale by an integer factor to {INPUT_WIDTH}x{INPUT_HEIGHT}, not {width}x{height}"
         ));
