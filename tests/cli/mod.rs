@@ -399,24 +399,31 @@ fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one
     let (_, varmap) = GraspModel::fresh(&cfg, 1).unwrap();
     varmap.save(model.join("model.safetensors")).unwrap();
     std::fs::write(model.join("config.json"), serde_json::to_string(&cfg).unwrap()).unwrap();
-    let out = tmp.path().join("b");
-    let o = graspbench(&[
-        "run",
-        "scenarios/smoke.toml",
-        "--grounding",
-        "oracle",
-        "--grasps",
-        "learned",
-        "--no-trace",
-        "--trials",
-        "2",
-        "--grasp-model",
-        model.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let recs = records(&out);
+    // Two trials with one job and with two: the same records (rule 7).
+    let run = |name: &str, jobs: &str| {
+        let out = tmp.path().join(name);
+        let o = graspbench(&[
+            "run",
+            "scenarios/smoke.toml",
+            "--grounding",
+            "oracle",
+            "--grasps",
+            "learned",
+            "--no-trace",
+            "--trials",
+            "2",
+            "--jobs",
+            jobs,
+            "--grasp-model",
+            model.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        records(&out)
+    };
+    let recs = run("b", "1");
     assert_eq!(recs.len(), 2);
     assert!(recs.iter().all(|r| r.failure != Some(graspbench::judge::FailureKind::Error)), "{recs:?}");
+    assert_eq!(recs, run("c", "2"));
 }
