@@ -24,14 +24,15 @@ pub fn run_grasp(args: &GraspEvalArgs) -> anyhow::Result<()> {
     let catalog = Catalog::load(Path::new(DEFAULT_CATALOG))?;
     let robot = Robot::load(Path::new(DEFAULT_ROBOT_SETUP))?;
     let gripper = GripperModel::from_robot(&robot);
-    let cache = LabelCache::new(&args.labels);
-    let data = SplitData::load(&catalog, args.split, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
-    let settings = SceneSettings { views: args.views, ..SceneSettings::default() };
-    let scenes = data.scenes(args.seed, args.scenes, &settings);
+    // The model first: a wrong `--model` fails before the labels load.
     let learned = match args.grasps {
         EvalMethod::Learned => Some(LearnedDetector::load(&args.model, gripper.tcp_to_fingertip_m)?),
         _ => None,
     };
+    let cache = LabelCache::new(&args.labels);
+    let data = SplitData::load(&catalog, args.split, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
+    let settings = SceneSettings { views: args.views, ..SceneSettings::default() };
+    let scenes = data.scenes(args.seed, args.scenes, &settings);
     let report =
         evaluate_scenes(&data, &scenes, &gripper, args.grasps, learned.as_ref(), &EvalSettings::default(), args.seed)?;
     if args.json {

@@ -60,7 +60,10 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
     };
     let budget = RunBudget { seconds: args.minutes.map(|m| m * 60.0), steps: args.run_steps };
     let t0 = Instant::now();
+    // The step this run started after (a resumed run's speed counts its own steps only).
+    let mut first: Option<usize> = None;
     let (_, varmap, state) = train(&cfg, &settings, &views, &args.work, budget, &mut |step, terms| {
+        let done = step - *first.get_or_insert(step - 1);
         if step % 10 == 0 {
             eprintln!(
                 "step {step}: loss {:.4} (seg {:.3}, approach {:.3}, rotation {:.3}, tolerance {:.3}) {:.1} s/step",
@@ -69,7 +72,7 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
                 terms.approach,
                 terms.rotation,
                 terms.tolerance,
-                t0.elapsed().as_secs_f64() / step.max(1) as f64
+                t0.elapsed().as_secs_f64() / done.max(1) as f64
             );
         }
     })?;
