@@ -149,6 +149,26 @@ pub fn unfinished_record(plan: &TrialPlan, perception: Perception) -> TrialRecor
     }
 }
 
+/// What the cloud-based detectors see (rule 4): the noisy cloud, the grounded mask, the camera.
+fn cloud_observation<'a>(
+    cloud: &'a PointCloud,
+    mask: &'a [bool],
+    camera: &'a Camera,
+    frame: &'a Frame,
+) -> CloudObservation<'a> {
+    CloudObservation {
+        cloud,
+        target_mask: Some(mask),
+        viewpoint: camera.position(),
+        depth: Some(DepthView { camera, depth_m: &frame.depth_m }),
+    }
+}
+
+/// The analytic detector's settings under a scenario's motion limits.
+fn analytic_params(motion: &crate::scenario::spec::Motion) -> AnalyticParams {
+    AnalyticParams { pregrasp_m: motion.pregrasp_m, max_tilt_deg: motion.max_approach_tilt_deg, ..Default::default() }
+}
+
 fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1e3
 }
@@ -240,17 +260,8 @@ fn trial_body(
             let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
             let cloud =
                 PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera);
-            let observation = CloudObservation {
-                cloud: &cloud,
-                target_mask: Some(&target_mask),
-                viewpoint: camera.position(),
-                depth: Some(DepthView { camera: &camera, depth_m: &frame.depth_m }),
-            };
-            let params = AnalyticParams {
-                pregrasp_m: s.motion.pregrasp_m,
-                max_tilt_deg: s.motion.max_approach_tilt_deg,
-                ..Default::default()
-            };
+            let observation = cloud_observation(&cloud, &target_mask, &camera, &frame);
+            let params = analytic_params(&s.motion);
             analytic_grasps(&observation, &harness.gripper, &params, &mut rng)
         }
         GraspSource::Learned => {
@@ -274,17 +285,8 @@ fn trial_body(
                 .filter(|(g, i)| target_mask[cloud.pixels[**i as usize] as usize] && -g.approach.z >= max_tilt)
                 .map(|(g, _)| *g)
                 .collect();
-            let observation = CloudObservation {
-                cloud: &cloud,
-                target_mask: Some(&target_mask),
-                viewpoint: camera.position(),
-                depth: Some(DepthView { camera: &camera, depth_m: &frame.depth_m }),
-            };
-            let params = AnalyticParams {
-                pregrasp_m: s.motion.pregrasp_m,
-                max_tilt_deg: s.motion.max_approach_tilt_deg,
-                ..Default::default()
-            };
+            let observation = cloud_observation(&cloud, &target_mask, &camera, &frame);
+            let params = analytic_params(&s.motion);
             let prepared = prepare_cloud(&observation, &params, &mut rng);
             collision_free(&prepared, &harness.gripper, &params, &on_target, params.top_k)
         }
