@@ -20,7 +20,9 @@ use crate::rng::{Stream, trial_rng};
 use crate::scenario::TrialPlan;
 use crate::scene::view::render_scene;
 use crate::scene::{Scene, settle};
-use crate::selection::{NmsSettings, SelectionCounts, TargetRegion, first_feasible, mask_box, on_target_unique};
+use crate::selection::{
+    NmsSettings, SelectionCounts, TargetRegion, dilate_mask, first_feasible, mask_box, on_target_unique,
+};
 use crate::sensor::{Camera, Frame, PointCloud, RayGrid, Renderer};
 
 /// Where the target's mask comes from.
@@ -401,7 +403,12 @@ fn learned_target(
     let prediction = grounder.predict_frame(&frame.rgb, frame.width as usize, frame.height as usize, instruction)?;
     timings.insert("grounding".into(), ms(t));
     let (width, height) = (frame.width as usize, frame.height as usize);
-    let mask = prediction.mask_at(width, height);
+    // The model's mask comes in cells of its input's pixels and misses the rims of objects by
+    // up to a cell or two; an object's points left outside the mask would count as another
+    // object between the pads and reject every grasp on it (measured on the smoke scenes: all
+    // 600 checked candidates collided). Two input pixels of margin take the rims back in.
+    let scale = (width / prediction.width).max(1);
+    let mask = dilate_mask(&prediction.mask_at(width, height), frame.width, (2 * scale) as u32);
     let f = (width / prediction.width).max(1) as f32;
     let box_px = prediction.box_px.map(|v| v * f);
     if prediction.mask_pixels() == 0 {
