@@ -94,12 +94,9 @@ pub struct GroundingDatasetArgs {
     pub vocab: usize,
 }
 
-/// Arguments of `graspbench dataset grasp`.
+/// Which rendered grasp scenes: how many, seen from how many views, from which seed.
 #[derive(Debug, Args)]
-pub struct GraspDatasetArgs {
-    /// The output folder.
-    #[arg(long)]
-    pub out: PathBuf,
+pub struct GraspScenesArgs {
     /// Scenes per split.
     #[arg(long, default_value_t = 10)]
     pub scenes: usize,
@@ -109,6 +106,17 @@ pub struct GraspDatasetArgs {
     /// The seed of the scenes.
     #[arg(long, default_value_t = crate::perception::grasp::eval::DEFAULT_SEED)]
     pub seed: u64,
+}
+
+/// Arguments of `graspbench dataset grasp`.
+#[derive(Debug, Args)]
+pub struct GraspDatasetArgs {
+    /// The output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The rendered scenes.
+    #[command(flatten)]
+    pub rendered: GraspScenesArgs,
     /// One split only (default: all three).
     #[arg(long, value_enum)]
     pub split: Option<crate::perception::grasp::eval::scenes::EvalSplit>,
@@ -218,15 +226,9 @@ pub struct GraspEvalArgs {
     /// The split.
     #[arg(long, value_enum, default_value = "seen")]
     pub split: crate::perception::grasp::eval::scenes::EvalSplit,
-    /// Scenes.
-    #[arg(long, default_value_t = 10)]
-    pub scenes: usize,
-    /// Camera views per scene.
-    #[arg(long, default_value_t = 4)]
-    pub views: usize,
-    /// The seed of the scenes.
-    #[arg(long, default_value_t = crate::perception::grasp::eval::DEFAULT_SEED)]
-    pub seed: u64,
+    /// The rendered scenes.
+    #[command(flatten)]
+    pub rendered: GraspScenesArgs,
     /// The label cache.
     #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
     pub labels: PathBuf,

@@ -212,7 +212,7 @@ fn trial_body(
     observer.observed(&frame, &camera);
 
     // Grounding: which object the instruction means, and its mask in the image.
-    let (target, target_mask) = match perception.grounding {
+    let (target, target_mask, target_box) = match perception.grounding {
         Grounding::Oracle => {
             // The ground-truth mask of the target; a target the camera does not see is not found.
             let target = scene.object_index(&plan.target).expect("the plan's target is in the scene");
@@ -230,10 +230,10 @@ fn trial_body(
             }
             let box_px = mask_box(&mask, frame.width).unwrap_or([0.0; 4]);
             observer.grounded(box_px, &mask, frame.width as usize, Some(&plan.target));
-            (target, mask)
+            (target, mask, box_px)
         }
         Grounding::Learned => match learned_target(&scene, &frame, &plan.instruction, observer, timings) {
-            Ok(LearnedPick::Object(i, mask)) => (i, mask),
+            Ok(LearnedPick::Object(i, mask, box_px)) => (i, mask, box_px),
             Ok(LearnedPick::Nothing(detail)) => {
                 return Verdict::failure(
                     FailureKind::NoTarget,
@@ -306,7 +306,7 @@ fn trial_body(
     // cloud itself, so neither is checked again here.
     let t = Instant::now();
     let velocity_scale = s.robot.velocity_scale as f64;
-    let region = TargetRegion { mask: &target_mask, box_px: mask_box(&target_mask, frame.width) };
+    let region = TargetRegion { mask: &target_mask, box_px: Some(target_box) };
     let mut counts = SelectionCounts::default();
     let ranked = on_target_unique(&candidates, &camera, &region, NmsSettings::default(), &mut counts);
     let mut planning_ms = 0.0;
@@ -379,8 +379,9 @@ fn trial_body(
 
 /// What the learned grounding picked.
 enum LearnedPick {
-    /// The scene object under most of the predicted mask, and the mask at the frame's size.
-    Object(usize, Vec<bool>),
+    /// The scene object under most of the predicted mask, the mask at the frame's size and
+    /// the model's box in frame pixels.
+    Object(usize, Vec<bool>, [f32; 4]),
     /// Nothing: the mask is empty or lies on no object.
     Nothing(String),
 }
@@ -420,7 +421,7 @@ fn learned_target(
         .map(|id| ids.iter().position(|&i| i == id).expect("a candidate"));
     observer.grounded(box_px, &mask, width, picked.map(|i| scene.objects[i].asset.name.as_str()));
     Ok(match picked {
-        Some(i) => LearnedPick::Object(i, mask),
+        Some(i) => LearnedPick::Object(i, mask, box_px),
         None => LearnedPick::Nothing(format!("the predicted mask ({} px) lies on no object", prediction.mask_pixels())),
     })
 }

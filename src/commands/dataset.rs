@@ -60,7 +60,7 @@ pub fn run_grasp(args: &GraspDatasetArgs) -> anyhow::Result<()> {
     let out = &args.out;
     let labels_out = out.join("labels");
     std::fs::create_dir_all(&labels_out).with_context(|| format!("creating {}", labels_out.display()))?;
-    let settings = SceneSettings { views: args.views, ..SceneSettings::default() };
+    let settings = SceneSettings { views: args.rendered.views, ..SceneSettings::default() };
     let mut total_views = 0;
     for split in splits {
         let data = SplitData::load(&catalog, split, &gripper, &params, &cache, &|m| eprintln!("{m}"))?;
@@ -72,17 +72,17 @@ pub fn run_grasp(args: &GraspDatasetArgs) -> anyhow::Result<()> {
             std::fs::copy(&from, labels_out.join(&name)).with_context(|| format!("copying {}", from.display()))?;
             files.push(name);
         }
-        for scene in data.scenes(args.seed, args.scenes, &settings) {
+        for scene in data.scenes(args.rendered.seed, args.rendered.scenes, &settings) {
             let dir = out.join(split.name()).join(format!("scene_{:04}", scene.index));
-            write_scene(&dir, &data, &scene, &files, args.seed)?;
+            write_scene(&dir, &data, &scene, &files, args.rendered.seed)?;
             total_views += scene.cameras.len();
         }
-        eprintln!("{}: {} scenes", split.name(), args.scenes);
+        eprintln!("{}: {} scenes", split.name(), args.rendered.scenes);
     }
     let meta = serde_json::json!({
-        "seed": args.seed,
-        "scenes_per_split": args.scenes,
-        "views_per_scene": args.views,
+        "seed": args.rendered.seed,
+        "scenes_per_split": args.rendered.scenes,
+        "views_per_scene": args.rendered.views,
         "labels": params,
         "gripper": LabelGripper::of(&gripper),
         "note": "labels/*.labels: object-frame label grasps (see perception::grasp::label_store); \

@@ -31,10 +31,17 @@ pub fn run_grasp(args: &GraspEvalArgs) -> anyhow::Result<()> {
     };
     let cache = LabelCache::new(&args.labels);
     let data = SplitData::load(&catalog, args.split, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
-    let settings = SceneSettings { views: args.views, ..SceneSettings::default() };
-    let scenes = data.scenes(args.seed, args.scenes, &settings);
-    let report =
-        evaluate_scenes(&data, &scenes, &gripper, args.grasps, learned.as_ref(), &EvalSettings::default(), args.seed)?;
+    let settings = SceneSettings { views: args.rendered.views, ..SceneSettings::default() };
+    let scenes = data.scenes(args.rendered.seed, args.rendered.scenes, &settings);
+    let report = evaluate_scenes(
+        &data,
+        &scenes,
+        &gripper,
+        args.grasps,
+        learned.as_ref(),
+        &EvalSettings::default(),
+        args.rendered.seed,
+    )?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
