@@ -11,7 +11,7 @@ use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind, Verdict};
 use crate::perception::grasp::Grasp;
 use crate::perception::grasp::analytic::{
-    AnalyticParams, CloudObservation, analytic_grasps, collision_free, prepare_cloud,
+    AnalyticParams, CloudObservation, ObservedCheck, PreparedCloud, analytic_grasps, prepare_cloud,
 };
 use crate::perception::grasp::free_space::DepthView;
 use crate::perception::grasp::oracle::{OracleParams, oracle_grasps};
@@ -247,7 +247,16 @@ fn trial_body(
 
     // Grasp detection on the target.
     let t = Instant::now();
-    let candidates = match perception.grasps {
+    let cloud = match perception.grasps {
+        GraspSource::Analytic | GraspSource::Learned => {
+            PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera)
+        }
+        GraspSource::Oracle => PointCloud::new(),
+    };
+    // The observed cloud prepared for the selection's collision step (learned grasps only).
+    let learned_params = analytic_params(&s.motion);
+    let mut observed: Option<PreparedCloud> = None;
+    let candidates: Vec<Grasp> = match perception.grasps {
         GraspSource::Oracle => {
             let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
             let params = OracleParams {
@@ -260,8 +269,6 @@ fn trial_body(
         GraspSource::Analytic => {
             // The observed cloud only (rule 4): the noisy depth, the camera and the mask.
             let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
-            let cloud =
-                PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera);
             let observation = cloud_observation(&cloud, &target_mask, &camera, &frame);
             let params = analytic_params(&s.motion);
             analytic_grasps(&observation, &harness.gripper, &params, &mut rng)
@@ -271,26 +278,16 @@ fn trial_body(
                 return error("grasps `learned`: no model loaded (graspbench run loads it)".into());
             };
             let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
-            let cloud =
-                PointCloud::from_depth(&RayGrid::new(&camera.intrinsics), &frame.depth_m, &camera.world_from_camera);
             let detection = match detector.detect(&cloud, &mut rng) {
                 Ok(d) => d,
                 Err(e) => return error(format!("learned grasps: {e:#}")),
             };
-            // The scene's grasps on the target (their seed in its mask) that the arm can come
-            // down to, then the model-free collision checks on the observed cloud.
-            let max_tilt = s.motion.max_approach_tilt_deg.to_radians().cos();
-            let on_target: Vec<Grasp> = detection
-                .grasps
-                .iter()
-                .zip(&detection.seed_points)
-                .filter(|(g, i)| target_mask[cloud.pixels[**i as usize] as usize] && -g.approach.z >= max_tilt)
-                .map(|(g, _)| *g)
-                .collect();
+            // The scene's grasps the arm can come down to; the selection keeps those on the
+            // target and checks them against the observed cloud.
             let observation = cloud_observation(&cloud, &target_mask, &camera, &frame);
-            let params = analytic_params(&s.motion);
-            let prepared = prepare_cloud(&observation, &params, &mut rng);
-            collision_free(&prepared, &harness.gripper, &params, &on_target, params.top_k)
+            observed = Some(prepare_cloud(&observation, &learned_params, &mut rng));
+            let max_tilt = s.motion.max_approach_tilt_deg.to_radians().cos();
+            detection.grasps.into_iter().filter(|g| -g.approach.z >= max_tilt).collect()
         }
     };
     timings.insert("grasps".into(), ms(t));
@@ -303,16 +300,17 @@ fn trial_body(
     // Selection (the paper's section 3.4, step 4): the candidates whose centre is on the
     // target's mask, pose NMS, collisions, the best the arm can reach. The oracle's grasps are
     // collision-free against the true scene and the analytic detector checks the observed
-    // cloud itself, so neither is checked again here.
+    // cloud itself, so only the learned detector's are checked here.
     let t = Instant::now();
     let velocity_scale = s.robot.velocity_scale as f64;
     let region = TargetRegion { mask: &target_mask, box_px: Some(target_box) };
     let mut counts = SelectionCounts::default();
     let ranked = on_target_unique(&candidates, &camera, &region, NmsSettings::default(), &mut counts);
     let mut planning_ms = 0.0;
+    let check = observed.as_ref().map(|p| ObservedCheck::new(p, &harness.gripper, &learned_params));
     let chosen = first_feasible(
         &ranked,
-        |_| false,
+        |g| check.as_ref().is_some_and(|c| c.rejects(g)),
         |g| {
             let t = Instant::now();
             let planned = plan_grasp(&driver, g, &s.motion, velocity_scale);

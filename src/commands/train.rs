@@ -11,12 +11,15 @@ use rayon::prelude::*;
 
 use crate::assets::{Catalog, DEFAULT_CATALOG};
 use crate::cli::GraspTrainArgs;
+use crate::math::Vec3;
 use crate::perception::grasp::eval::DEFAULT_ROBOT_SETUP;
+use crate::perception::grasp::eval::methods::scene_analytic_params;
 use crate::perception::grasp::eval::scenes::EvalSplit;
 use crate::perception::grasp::eval::split_eval::SplitData;
 use crate::perception::grasp::gripper_model::GripperModel;
 use crate::perception::grasp::label_store::LabelCache;
 use crate::perception::grasp::labels::LabelParams;
+use crate::perception::grasp::learned::collision_targets::{CollisionCheck, object_surface};
 use crate::perception::grasp::learned::config::GraspNetConfig;
 use crate::perception::grasp::learned::data::training_views;
 use crate::perception::grasp::learned::detector::model_files;
@@ -45,7 +48,13 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
         SplitData::load(&catalog, EvalSplit::Seen, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
     let tables: Vec<Arc<GraspTable>> = data.labels.par_iter().map(|l| Arc::new(GraspTable::new(l))).collect();
     eprintln!("label tables of {} objects ({:.1} s)", tables.len(), start.elapsed().as_secs_f64());
-    let views = training_views(&data, &tables, args.seed, args.scenes, args.views, &cfg, &|i| {
+    let surfaces: Vec<Vec<Vec3>> = data.objects.par_iter().map(|o| object_surface(&o.asset)).collect();
+    let check = Arc::new(CollisionCheck {
+        gripper: gripper.clone(),
+        params: scene_analytic_params(),
+        depths_m: LabelParams::default().depths_m,
+    });
+    let views = training_views(&data, &tables, &surfaces, &check, args.seed, args.scenes, args.views, &cfg, &|i| {
         if i % 8 == 0 {
             eprintln!("training scene {i}");
         }

@@ -538,17 +538,51 @@ pub fn collision_free(
     grasps: &[Grasp],
     limit: usize,
 ) -> Vec<Grasp> {
-    let window = PadWindow::of(gripper);
-    let samples = finger_samples(gripper, &window);
-    let free: Vec<bool> = grasps
-        .par_iter()
-        .map(|g| {
-            let per_finger_m = (0.5 * g.width_m + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
-            !in_hidden_space(prepared, &samples, g, per_finger_m, params)
-                && !collides(&prepared.collider, gripper, &window, g, per_finger_m, params)
-        })
-        .collect();
+    let check = ObservedCheck::new(prepared, gripper, params);
+    let free: Vec<bool> = grasps.par_iter().map(|g| !check.rejects(g)).collect();
     grasps.iter().zip(free).filter(|(_, f)| *f).map(|(g, _)| *g).take(limit).collect()
+}
+
+/// Step 6's model-free checks of one grasp at a time on a prepared cloud: what the selection
+/// runs over another detector's grasps, best first, until one passes.
+pub struct ObservedCheck<'p, 'a> {
+    prepared: &'p PreparedCloud<'a>,
+    gripper: &'p GripperModel,
+    params: &'p AnalyticParams,
+    window: PadWindow,
+    finger_samples: Vec<(Vec3, f32)>,
+}
+
+impl<'p, 'a> ObservedCheck<'p, 'a> {
+    /// The checks on `prepared` for `gripper` under `params`.
+    pub fn new(prepared: &'p PreparedCloud<'a>, gripper: &'p GripperModel, params: &'p AnalyticParams) -> Self {
+        let window = PadWindow::of(gripper);
+        let finger_samples = finger_samples(gripper, &window);
+        Self { prepared, gripper, params, window, finger_samples }
+    }
+
+    /// Whether the grasp fails: a finger in space the camera did not see, an observed point in
+    /// the swept gripper, a box corner under the table plane.
+    pub fn rejects(&self, g: &Grasp) -> bool {
+        let per_finger_m = (0.5 * g.width_m + OPEN_CLEARANCE_M).min(self.gripper.max_per_finger_m);
+        in_hidden_space(self.prepared, &self.finger_samples, g, per_finger_m, self.params)
+            || collides(&self.prepared.collider, self.gripper, &self.window, g, per_finger_m, self.params)
+    }
+}
+
+/// Whether a grasp fails step 6's model-free collision check on `collider` (no point in the
+/// gripper swept back along the approach, every box corner above the table plane, no other
+/// object between the pads), the fingers opened for its width. The learned detector's
+/// training targets are checked with it on the true scene's surfaces.
+pub fn grasp_collides(
+    collider: &CloudCollider,
+    gripper: &GripperModel,
+    grasp: &Grasp,
+    params: &AnalyticParams,
+) -> bool {
+    let window = PadWindow::of(gripper);
+    let per_finger_m = (0.5 * grasp.width_m + OPEN_CLEARANCE_M).min(gripper.max_per_finger_m);
+    collides(collider, gripper, &window, grasp, per_finger_m, params)
 }
 
 /// Whether more than `max_hidden_fraction` of either opened finger's points at the grasp lie

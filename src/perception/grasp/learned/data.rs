@@ -3,16 +3,18 @@
 //! a sample: the model's input points, the segmentation targets, scale-balanced seeds from the
 //! true objects, and the seeds' grasp targets from the labels.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use rand::RngExt;
 use rayon::prelude::*;
 
+use super::collision_targets::{CollisionCheck, scene_colliders};
 use super::config::GraspNetConfig;
 use super::model::centre_cloud;
 use super::seeds::balanced_seeds;
-use super::targets::{GraspTable, SeedTargets, seed_targets, view_map};
+use super::targets::{GraspTable, SeedTargets, TableGrasp, seed_targets, view_map};
 use crate::math::{Pose3, Vec3};
+use crate::perception::grasp::cloud_collision::CloudCollider;
 use crate::perception::grasp::eval::scenes::SceneSettings;
 use crate::perception::grasp::eval::split_eval::{SplitData, render_view};
 use crate::rng::TrialRng;
@@ -55,13 +57,59 @@ impl Workspace {
     }
 }
 
-/// An object of a training view: its pose and its labels.
+/// An object of a training view: its pose, its labels, the scene's collision check for its
+/// grasps, and its label points' targets once computed (the scene's views share them: the
+/// targets of a label point depend on the scene alone).
 #[derive(Clone)]
 pub struct ViewObject {
     /// Its pose.
     pub world_from_object: Pose3,
     /// Its labels by point.
     pub table: Arc<GraspTable>,
+    /// The scene as the collision labels see it (none: every label grasp counts).
+    pub scene: Option<(Arc<CloudCollider>, Arc<CollisionCheck>)>,
+    /// Each label point's targets, filled as seeds take them.
+    targets: Arc<Vec<OnceLock<SeedTargets>>>,
+}
+
+impl ViewObject {
+    /// An object with no targets computed yet.
+    pub fn new(
+        world_from_object: Pose3,
+        table: Arc<GraspTable>,
+        scene: Option<(Arc<CloudCollider>, Arc<CollisionCheck>)>,
+    ) -> Self {
+        let targets = Arc::new((0..table.points.len()).map(|_| OnceLock::new()).collect());
+        Self { world_from_object, table, scene, targets }
+    }
+
+    /// The targets of a seed at `seed_world` on this object, for the model's `views` (whose
+    /// label views map through `map`), `angles` and `depths` (one model per training run: the
+    /// memo does not key on them).
+    pub fn seed_targets(
+        &self,
+        seed_world: Vec3,
+        views: &[Vec3],
+        map: &[usize],
+        angles: usize,
+        depths: usize,
+    ) -> SeedTargets {
+        let local = self.world_from_object.inverse().transform_point(seed_world);
+        let Some(point) = self.table.nearest_point(local) else {
+            return SeedTargets::none(views.len(), depths, angles);
+        };
+        self.targets[point]
+            .get_or_init(|| {
+                let at = self.table.points[point];
+                let mut free = |g: &TableGrasp| match &self.scene {
+                    Some((collider, check)) => !check.collides(collider, &self.world_from_object, at, g),
+                    None => true,
+                };
+                let rotation = self.world_from_object.rotation;
+                seed_targets(&self.table, point, rotation, views, map, angles, depths, &mut free)
+            })
+            .clone()
+    }
 }
 
 /// One rendered view: its workspace points (world) and each point's object.
@@ -78,10 +126,15 @@ pub struct TrainView {
 const POOL_FACTOR: usize = 3;
 
 /// Renders views `0..views` of scenes `0..scenes` of `data`'s split at `seed` (use a training
-/// seed: the evaluation scenes come from [`crate::perception::grasp::eval::DEFAULT_SEED`]).
+/// seed: the evaluation scenes come from [`crate::perception::grasp::eval::DEFAULT_SEED`]);
+/// `surfaces` (each split object's, from
+/// [`super::collision_targets::object_surface`]) and `check` give the collision labels.
+#[allow(clippy::too_many_arguments)]
 pub fn training_views(
     data: &SplitData,
     tables: &[Arc<GraspTable>],
+    surfaces: &[Vec<Vec3>],
+    check: &Arc<CollisionCheck>,
     seed: u64,
     scenes: usize,
     views: usize,
@@ -100,14 +153,16 @@ pub fn training_views(
                 i,
                 &settings,
             );
+            let poses: Vec<Pose3> = (0..scene.members.len()).map(|k| scene.scene.object_pose(k)).collect();
+            let member_surfaces: Vec<&[Vec3]> = scene.members.iter().map(|&m| surfaces[m].as_slice()).collect();
+            let colliders = scene_colliders(&poses, &member_surfaces);
             let objects: Arc<Vec<ViewObject>> = Arc::new(
                 scene
                     .members
                     .iter()
-                    .enumerate()
-                    .map(|(k, &m)| ViewObject {
-                        world_from_object: scene.scene.object_pose(k),
-                        table: tables[m].clone(),
+                    .zip(poses.iter().zip(colliders))
+                    .map(|(&m, (pose, collider))| {
+                        ViewObject::new(*pose, tables[m].clone(), Some((Arc::new(collider), check.clone())))
                     })
                     .collect(),
             );
@@ -213,9 +268,7 @@ pub fn make_sample(view: &TrainView, cfg: &GraspNetConfig, model_views: &[Vec3],
                 return SeedTargets::none(model_views.len(), cfg.depths_m.len(), cfg.angles);
             }
             let obj = &view.objects[o as usize];
-            let local = obj.world_from_object.inverse().transform_point(world[s as usize]);
-            let (rotation, map) = (obj.world_from_object.rotation, &maps[o as usize]);
-            seed_targets(&obj.table, local, rotation, model_views, map, cfg.angles, cfg.depths_m.len())
+            obj.seed_targets(world[s as usize], model_views, &maps[o as usize], cfg.angles, cfg.depths_m.len())
         })
         .collect();
     Sample { points, mean, foreground, offsets_m, seeds, targets }

@@ -21,14 +21,19 @@ pub const IDW_NEIGHBOURS: usize = 3;
 /// Scale of coordinates fed to the networks (metres to about unit range on a table top).
 pub const COORD_SCALE: f64 = 5.0;
 
-/// What the encoder gives for one cloud.
+/// What the encoder gives for one cloud: the segmentation of every point, and what the
+/// features of any point are made from (the heads need them at the seeds alone:
+/// [`Encoder::features_at`] computes those rows and no others, the same numbers as the
+/// whole cloud's features at those rows).
 pub struct Encoded {
-    /// Per-point features `[N, width]`.
-    pub features: Tensor,
     /// Per-point foreground logits `[N]`.
     pub foreground_logit: Tensor,
     /// Per-point offsets to the object's centre `[N, 3]`, metres.
     pub centre_offset_m: Tensor,
+    /// The first abstraction's centres.
+    centres1: Vec<Vec3>,
+    /// Their fused features `[sa1_centres, width]`.
+    features1: Tensor,
 }
 
 /// The encoder and the segmentation branch.
@@ -119,16 +124,25 @@ impl Encoder {
         // Multi-scale fusion: coarse to the first centres, then to every point.
         let up1 = interpolate(&centres2, &f2, &centres1)?;
         let f1 = self.fuse1.forward(&Tensor::cat(&[f1, up1], 1)?)?;
-        // Segmentation on the first centres; both go back to the points in one interpolation.
+        // Segmentation on the first centres, interpolated back to every point.
         let seg1 = self.segmentation.forward(&f1)?;
-        let both = interpolate(&centres1, &Tensor::cat(&[&f1, &seg1], 1)?, points)?;
-        let (up0, seg) = (both.narrow(1, 0, cfg.width)?, both.narrow(1, cfg.width, 4)?);
-        let xyz0 = (points_tensor(points, device)? * COORD_SCALE)?;
-        let features = self.fuse0.forward(&Tensor::cat(&[up0, xyz0], 1)?)?;
+        let seg = interpolate(&centres1, &seg1, points)?;
         Ok(Encoded {
-            features,
             foreground_logit: seg.narrow(1, 0, 1)?.squeeze(1)?,
             centre_offset_m: (seg.narrow(1, 1, 3)? * 0.1)?,
+            centres1,
+            features1: f1,
         })
+    }
+
+    /// The features `[idx.len(), width]` of the points `idx` of the encoded cloud `points`:
+    /// the first centres' features interpolated to them, with their coordinates, through the
+    /// last fusion MLP.
+    pub fn features_at(&self, encoded: &Encoded, points: &[Vec3], idx: &[u32]) -> Result<Tensor> {
+        let device = encoded.features1.device();
+        let at: Vec<Vec3> = idx.iter().map(|&i| points[i as usize]).collect();
+        let up0 = interpolate(&encoded.centres1, &encoded.features1, &at)?;
+        let xyz0 = (points_tensor(&at, device)? * COORD_SCALE)?;
+        self.fuse0.forward(&Tensor::cat(&[up0, xyz0], 1)?)
     }
 }

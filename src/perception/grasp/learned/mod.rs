@@ -3,6 +3,7 @@
 //! heads and their losses, training and detection.
 
 pub mod adam;
+pub mod collision_targets;
 pub mod config;
 pub mod cylinder;
 pub mod data;

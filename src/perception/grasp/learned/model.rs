@@ -105,10 +105,15 @@ impl GraspModel {
         self.encoder.forward(points, &self.device)
     }
 
+    /// The encoder's features `[idx.len(), W]` of the points `idx` of the encoded cloud.
+    pub fn features_at(&self, points: &[Vec3], encoded: &Encoded, idx: &[u32]) -> Result<Tensor> {
+        self.encoder.features_at(encoded, points, idx)
+    }
+
     /// ApproachNet on the seeds: graspable logits `[S]`, view scores `[S, V]`, and the
     /// approach features `[S, W]`.
-    pub fn approach(&self, encoded: &Encoded, seeds: &[u32]) -> Result<(Tensor, Tensor, Tensor)> {
-        let f = encoded.features.index_select(&index_tensor(seeds, &self.device)?, 0)?;
+    pub fn approach(&self, points: &[Vec3], encoded: &Encoded, seeds: &[u32]) -> Result<(Tensor, Tensor, Tensor)> {
+        let f = self.encoder.features_at(encoded, points, seeds)?;
         let hidden = self.approach_hidden.forward(&f)?;
         let out = self.approach_out.forward(&hidden)?;
         Ok((out.narrow(1, 0, 1)?.squeeze(1)?, out.narrow(1, 1, self.cfg.views)?, hidden))
@@ -170,7 +175,7 @@ impl GraspModel {
         seeds: &[u32],
         views: Option<&[usize]>,
     ) -> Result<SeedHeads> {
-        let (graspable_logit, view_scores, hidden) = self.approach(encoded, seeds)?;
+        let (graspable_logit, view_scores, hidden) = self.approach(points, encoded, seeds)?;
         let chosen: Vec<usize> = match views {
             Some(v) => v.to_vec(),
             None => view_scores.argmax(1)?.to_vec1::<u32>()?.into_iter().map(|v| v as usize).collect(),

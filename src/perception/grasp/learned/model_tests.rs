@@ -5,6 +5,8 @@
 
 use std::sync::Arc;
 
+use candle_core::{Device, Tensor};
+
 use super::config::GraspNetConfig;
 use super::data::{NO_OBJECT, TrainView, ViewObject, make_sample};
 use super::loss::LossWeights;
@@ -63,7 +65,7 @@ fn synthetic_view() -> TrainView {
         })
         .collect();
     let table = Arc::new(GraspTable { points: top, views: vec![approach], grasps });
-    let objects = Arc::new(vec![ViewObject { world_from_object: Pose3::from_parts(centre, Quat::IDENTITY), table }]);
+    let objects = Arc::new(vec![ViewObject::new(Pose3::from_parts(centre, Quat::IDENTITY), table, None)]);
     TrainView { points, object, objects }
 }
 
@@ -82,7 +84,14 @@ fn tiny_model_outputs_have_the_documented_shapes() {
     assert_eq!(sample.seeds.len(), cfg.seeds);
     assert!(sample.targets.iter().any(|t| t.graspable));
     let enc = model.encode(&sample.points).unwrap();
-    assert_eq!(enc.features.dims(), &[cfg.points, cfg.width]);
+    let all: Vec<u32> = (0..cfg.points as u32).collect();
+    let every = model.features_at(&sample.points, &enc, &all).unwrap();
+    assert_eq!(every.dims(), &[cfg.points, cfg.width]);
+    // The seeds' rows alone are the same numbers as the whole cloud's at those rows.
+    let at_seeds = model.features_at(&sample.points, &enc, &sample.seeds).unwrap();
+    let picked = every.index_select(&Tensor::from_slice(&sample.seeds, sample.seeds.len(), &Device::Cpu).unwrap(), 0);
+    let diff = (at_seeds - picked.unwrap()).unwrap().abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap();
+    assert!(diff < 1e-6, "features at the seeds differ by {diff}");
     assert_eq!(enc.foreground_logit.dims(), &[cfg.points]);
     assert_eq!(enc.centre_offset_m.dims(), &[cfg.points, 3]);
     let heads = model.forward_seeds(&sample.points, &enc, &sample.seeds, None).unwrap();

@@ -175,27 +175,25 @@ pub fn view_map(table: &GraspTable, world_from_object: Quat, views: &[Vec3]) -> 
     table.views.iter().map(|v| nearest_view(views, world_from_object * *v)).collect()
 }
 
-/// The targets of a seed at `seed_object` (the seed in its object's frame) on an object turned
-/// by `world_from_object` (rotation), with the model's `views` (`map` from [`view_map`]),
-/// `angles` and depth count.
+/// The targets of a seed taking label point `point` of an object turned by `world_from_object`
+/// (rotation), with the model's `views` (`map` from [`view_map`]), `angles` and depth count.
+/// Only grasps `free` passes count (the scene's collision labels): per view the best free
+/// score, then at the best view per cell the best free grasp; the grasps are tried best first,
+/// so `free` is asked about few of them where the scene leaves room.
+#[allow(clippy::too_many_arguments)]
 pub fn seed_targets(
     table: &GraspTable,
-    seed_object: Vec3,
+    point: usize,
     world_from_object: Quat,
     views: &[Vec3],
     map: &[usize],
     angles: usize,
     depths: usize,
+    free: &mut dyn FnMut(&TableGrasp) -> bool,
 ) -> SeedTargets {
     let mut t = SeedTargets::none(views.len(), depths, angles);
-    let Some(p) = table.nearest_point(seed_object) else { return t };
-    let grasps = &table.grasps[p];
-    if grasps.is_empty() {
-        return t;
-    }
-    t.graspable = true;
-    // Each grasp's model view and cell.
-    let placed: Vec<(usize, usize, &TableGrasp)> = grasps
+    // Each grasp's model view and cell, best score first.
+    let mut placed: Vec<(usize, usize, &TableGrasp)> = table.grasps[point]
         .iter()
         .filter(|g| (g.depth as usize) < depths)
         .map(|g| {
@@ -204,12 +202,27 @@ pub fn seed_targets(
             (v, cell, g)
         })
         .collect();
-    for &(v, _, g) in &placed {
-        t.view_scores[v] = t.view_scores[v].max(g.score);
+    placed.sort_by(|a, b| b.2.score.total_cmp(&a.2.score));
+    let mut known: Vec<Option<bool>> = vec![None; placed.len()];
+    let mut is_free = |k: usize, g: &TableGrasp| *known[k].get_or_insert_with(|| free(g));
+    let mut view_done = vec![false; views.len()];
+    for (k, &(v, _, g)) in placed.iter().enumerate() {
+        if !view_done[v] && is_free(k, g) {
+            view_done[v] = true;
+            t.view_scores[v] = g.score;
+        }
     }
-    t.best_view = t.view_scores.iter().enumerate().fold((0, f32::MIN), |b, (i, &s)| if s > b.1 { (i, s) } else { b }).0;
-    for &(v, cell, g) in &placed {
-        if v == t.best_view && g.score > t.scores[cell] {
+    let (best_view, best) =
+        t.view_scores.iter().enumerate().fold((0, 0.0f32), |b, (i, &s)| if s > b.1 { (i, s) } else { b });
+    if best <= 0.0 {
+        return t;
+    }
+    t.graspable = true;
+    t.best_view = best_view;
+    let mut cell_done = vec![false; depths * angles];
+    for (k, &(v, cell, g)) in placed.iter().enumerate() {
+        if v == best_view && !cell_done[cell] && is_free(k, g) {
+            cell_done[cell] = true;
             t.scores[cell] = g.score;
             t.widths_m[cell] = g.width_m;
             t.tolerances_m[cell] = g.tolerance_m;
