@@ -59,6 +59,20 @@ impl FailureKind {
             FailureKind::Error => "error",
         }
     }
+
+    /// The cause of the paper's Table 4 analysis this kind counts under: "wrong object" (the
+    /// grounding named another object or none), "collision", "imperfect grasp" (a grasp was
+    /// missing, out of reach, closed on nothing or lost), or "error" (none of the paper's).
+    pub fn paper_cause(self) -> &'static str {
+        match self {
+            FailureKind::NoTarget | FailureKind::WrongObject => "wrong object",
+            FailureKind::Collision => "collision",
+            FailureKind::NoGrasp | FailureKind::Unreachable | FailureKind::Empty | FailureKind::Slipped => {
+                "imperfect grasp"
+            }
+            FailureKind::Error => "error",
+        }
+    }
 }
 
 impl std::fmt::Display for FailureKind {

@@ -128,27 +128,34 @@ pub fn analytic_suite(
         row(format!("{crop}, baseline: no free-space test"), false, crop_off),
     ];
     if let Some(detector) = learned {
-        // The model alone (its own workspace crop and draw), as the paper times its model.
-        let mut ms = Vec::new();
+        // The model alone (its own workspace crop and draw), as the paper times its model;
+        // the baseline, GraspNet's one view a seed, timed alternately in the same run.
+        let mut ms: [Vec<f64>; 2] = Default::default();
         for (k, obs) in observations.iter().enumerate() {
             let o = &obs[0];
-            let run = || {
+            let run = |views: usize| {
                 let mut rng = trial_rng(harness.seed, trials[k] as u64, Stream::Perception);
                 let t = std::time::Instant::now();
-                std::hint::black_box(detector.detect(&o.cloud, &mut rng).map(|d| d.grasps.len()).unwrap_or(0));
+                let found = detector.detect_at_views(&o.cloud, &mut rng, views).map(|d| d.grasps.len());
+                std::hint::black_box(found.unwrap_or(0));
                 t.elapsed().as_secs_f64() * 1e3
             };
-            run();
+            run(detector.views_per_seed);
+            run(1);
             for _ in 0..runs {
-                ms.push(run());
+                ms[0].push(run(detector.views_per_seed));
+                ms[1].push(run(1));
             }
         }
         let name = format!(
-            "learned detector, paper-table4 observation ({}k points -> {} model points)",
+            "learned detector, paper-table4 observation ({}k points -> {} model points, {} views a seed)",
             full_points / 1000,
-            detector.model.cfg.points
+            detector.model.cfg.points,
+            detector.views_per_seed
         );
-        rows.push(row(name, true, ms));
+        let [two, one] = ms;
+        rows.push(row(name, true, two));
+        rows.push(row("learned detector, baseline: one view a seed".into(), true, one));
     }
     rows
 }

@@ -47,6 +47,17 @@ pub fn run(args: &GateArgs) -> anyhow::Result<()> {
         )
         .into());
     }
+    if (&candidate.grounding, &candidate.grasps) != (&baseline.grounding, &baseline.grasps) {
+        return Err(InputError::new(
+            &args.summary,
+            "grounding, grasps",
+            format!(
+                "`{}` grounding with `{}` grasps cannot be gated against a baseline of `{}` with `{}`",
+                candidate.grounding, candidate.grasps, baseline.grounding, baseline.grasps
+            ),
+        )
+        .into());
+    }
     if let Some(r) = args.min_rate
         && !(0.0..=1.0).contains(&r)
     {

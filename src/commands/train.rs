@@ -118,9 +118,13 @@ fn model_card(
          - Input: {} points of the workspace cloud (the paper: 20,000); set abstractions of {} and {}\n\
            centres; width {}; {} seeds; {} views, {} angles, {} depths; local attention {}.\n\
          - Data: {} rendered views of {} `seen` scenes at seed {} (the evaluation scenes use another\n\
-           seed), noisy depth as the camera sees it; force-closure labels from `data/labels`.\n\
+           seed), noisy depth as the camera sees it; force-closure labels from `data/labels`, each\n\
+           seed's label grasps kept only where the gripper clears the true scene (collision labels,\n\
+           `learned/collision_targets.rs`).\n\
          - Training: {} of {} steps, {} views a step, Adam at {} (cosine to a tenth), seed {};\n\
            {:.0} s of training on this machine.\n\
+         - Made by: `graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}`\n\
+           (labels: `graspbench dataset grasp` or the first `eval grasp`, cached in `data/labels`).\n\
          - Evaluate: `graspbench eval grasp --grasps learned --model {} --split seen|similar|novel`.\n",
         if cfg.ablation { " (ablation: no local attention, one cylinder)" } else { "" },
         parameters,
@@ -142,6 +146,13 @@ fn model_card(
         settings.lr,
         settings.seed,
         state.wall_s,
+        args.scenes,
+        args.views,
+        settings.steps,
+        settings.batch,
+        settings.lr,
+        settings.seed,
+        if cfg.ablation { " --ablation" } else { "" },
         args.out.display(),
     )
 }

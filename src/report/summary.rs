@@ -156,6 +156,20 @@ pub fn median(mut v: Vec<f64>) -> f64 {
 /// The stages of a trial in the order of the data flow.
 const STAGE_ORDER: [&str; 8] = ["settle", "render", "grounding", "grasps", "selection", "planning", "physics", "total"];
 
+/// The failure counts summed by the paper's causes ([`FailureKind::paper_cause`]), in the
+/// paper's order, each as `cause N` ("error" only when there are some).
+pub fn paper_causes(failures: &BTreeMap<String, usize>) -> Vec<String> {
+    let mut out: Vec<(&str, usize)> =
+        ["wrong object", "collision", "imperfect grasp", "error"].iter().map(|c| (*c, 0)).collect();
+    for kind in FailureKind::ALL {
+        let n = failures.get(kind.name()).copied().unwrap_or(0);
+        if let Some(slot) = out.iter_mut().find(|(c, _)| *c == kind.paper_cause()) {
+            slot.1 += n;
+        }
+    }
+    out.into_iter().filter(|(c, n)| *n > 0 || *c != "error").map(|(c, n)| format!("{c} {n}")).collect()
+}
+
 /// The Table-4-style report as Markdown.
 pub fn table_markdown(summary: &Summary) -> String {
     let mut s = String::new();
@@ -189,6 +203,7 @@ pub fn table_markdown(summary: &Summary) -> String {
     } else {
         let f: Vec<String> = summary.failures.iter().map(|(k, v)| format!("{k} {v}")).collect();
         s.push_str(&format!("Failures: {}.\n\n", f.join(", ")));
+        s.push_str(&format!("By the paper's causes: {}.\n\n", paper_causes(&summary.failures).join(", ")));
     }
     let c = &summary.selection;
     if c.candidates > 0 {
@@ -218,5 +233,17 @@ mod tests {
         assert_eq!(median(vec![]), 0.0);
         assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
         assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
+    }
+
+    #[test]
+    fn failures_sum_to_the_papers_causes() {
+        let failures: BTreeMap<String, usize> =
+            [("slipped", 3), ("empty", 2), ("no_target", 1), ("wrong_object", 2), ("collision", 1)]
+                .into_iter()
+                .map(|(k, n)| (k.to_string(), n))
+                .collect();
+        assert_eq!(paper_causes(&failures), ["wrong object 3", "collision 1", "imperfect grasp 5"]);
+        let with_error: BTreeMap<String, usize> = [("error".to_string(), 1)].into_iter().collect();
+        assert_eq!(paper_causes(&with_error), ["wrong object 0", "collision 0", "imperfect grasp 0", "error 1"]);
     }
 }

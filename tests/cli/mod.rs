@@ -368,6 +368,36 @@ fn the_smoke_run_passes_the_gate_against_its_committed_baseline() {
 }
 
 #[test]
+fn the_smoke_run_with_the_shipped_models_passes_the_gate_against_its_committed_baseline() {
+    // The defaults: the paper's method, learned grounding and learned grasps.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("smoke");
+    let o = graspbench(&["run", "scenarios/smoke.toml", "--no-trace", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!((summary["grounding"].as_str(), summary["grasps"].as_str()), (Some("learned"), Some("learned")));
+    let o =
+        graspbench(&["gate", out.join("summary.json").to_str().unwrap(), "--baseline", "results/baselines/smoke.json"]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+}
+
+#[test]
+fn the_gate_refuses_a_baseline_of_other_perception() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = summary_file(tmp.path(), "base.json", 114, 120);
+    let mut learned: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&base).unwrap()).unwrap();
+    learned["grounding"] = "learned".into();
+    let path = tmp.path().join("learned.json");
+    std::fs::write(&path, serde_json::to_string(&learned).unwrap()).unwrap();
+    expect_input_error(
+        &["gate", path.to_str().unwrap(), "--baseline", base.to_str().unwrap()],
+        "learned.json",
+        "grounding",
+    );
+}
+
+#[test]
 fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one() {
     use graspbench::perception::grasp::learned::config::GraspNetConfig;
     use graspbench::perception::grasp::learned::model::GraspModel;

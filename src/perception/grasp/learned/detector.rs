@@ -1,12 +1,12 @@
 //! The learned detector at test time: the cloud's workspace points, drawn down to the model's
 //! input, encoded and segmented; seeds balanced over the predicted objects; per seed the best
-//! view, and per depth the best in-plane angle with its score and width: scored 6-DoF grasps.
+//! views ([`VIEWS_PER_SEED`]), and at each of them per depth the best in-plane angle with its
+//! score and width: scored 6-DoF grasps.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Context;
-use candle_core::Tensor;
 use candle_nn::VarMap;
 
 use super::config::GraspNetConfig;
@@ -34,7 +34,22 @@ pub struct LearnedDetector {
     pub workspace: Workspace,
     /// How far the fingertips reach past a grasp's centre, metres (the gripper's).
     pub tcp_to_fingertip_m: f32,
+    /// In-plane angles kept per seed and depth, best first (default: [`ANGLES_PER_DEPTH`]).
+    pub angles_per_depth: usize,
+    /// Approach views each seed is grouped and scored at, best first (default:
+    /// [`VIEWS_PER_SEED`]).
+    pub views_per_seed: usize,
 }
+
+/// Views each seed proposes grasps at, best first. GraspNet takes the best view only; the
+/// second gives the collision check and the pose NMS other approaches to the same point
+/// (measured on the shipped ablation model, `seen`: 27.4 graded grasps a view and AP 40.1 with
+/// one view, 37.9 and 44.3 with two; the model's time per view grows by about a third).
+pub const VIEWS_PER_SEED: usize = 2;
+
+/// In-plane angles a seed proposes at each depth, best first (a second angle at the same view
+/// measured below a second view: `seen` AP 33.5 against 35.5 on a checkpoint at 750 steps).
+pub const ANGLES_PER_DEPTH: usize = 1;
 
 /// A detection: the grasps (best first) and, for each, the cloud point its seed was.
 pub struct Detection {
@@ -64,11 +79,28 @@ impl LearnedDetector {
         cfg.validate().map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
         let (model, varmap) =
             GraspModel::load(&cfg, &weights).with_context(|| format!("loading the weights {}", weights.display()))?;
-        Ok(Self { model, varmap, workspace: Workspace::default(), tcp_to_fingertip_m })
+        Ok(Self {
+            model,
+            varmap,
+            workspace: Workspace::default(),
+            tcp_to_fingertip_m,
+            angles_per_depth: ANGLES_PER_DEPTH,
+            views_per_seed: VIEWS_PER_SEED,
+        })
     }
 
     /// Grasps on the cloud (world frame).
     pub fn detect(&self, cloud: &PointCloud, rng: &mut TrialRng) -> anyhow::Result<Detection> {
+        self.detect_at_views(cloud, rng, self.views_per_seed)
+    }
+
+    /// [`Self::detect`] with `views_per_seed` views a seed (1: GraspNet's best view only).
+    pub fn detect_at_views(
+        &self,
+        cloud: &PointCloud,
+        rng: &mut TrialRng,
+        views_per_seed: usize,
+    ) -> anyhow::Result<Detection> {
         let start = Instant::now();
         let cfg = &self.model.cfg;
         let inside = self.workspace.select(cloud);
@@ -85,34 +117,51 @@ impl LearnedDetector {
         let centres: Vec<Vec3> = points.iter().zip(&offsets).map(|(p, o)| *p + Vec3::new(o[0], o[1], o[2])).collect();
         let groups = cluster_by_centre(&fg, &centres);
         let seeds = balanced_seeds(&points, &groups, cfg.seeds);
-        let heads = self.model.forward_seeds(&points, &encoded, &seeds, None)?;
-        let graspable = candle_nn::ops::sigmoid(&heads.graspable_logit)?.to_vec1::<f32>()?;
-        let views = heads.view_scores.argmax(1)?.to_vec1::<u32>()?;
-        let angle = heads.angle_logits.argmax(2)?; // [S, D]
-        let pick_at = |t: &Tensor| -> anyhow::Result<Vec<Vec<f32>>> {
-            Ok(t.contiguous()?.gather(&angle.unsqueeze(2)?.contiguous()?, 2)?.squeeze(2)?.to_vec2::<f32>()?)
-        };
-        let scores = pick_at(&heads.scores)?;
-        let widths = pick_at(&heads.widths_m)?;
-        let angles = angle.to_vec2::<u32>()?;
+        let (graspable_logit, view_scores, hidden) = self.model.approach(&points, &encoded, &seeds)?;
+        let graspable = candle_nn::ops::sigmoid(&graspable_logit)?.to_vec1::<f32>()?;
+        // Each seed's views by predicted score, best first (ties: the lower index).
+        let view_scores = view_scores.to_vec2::<f32>()?;
+        let ranked_views: Vec<Vec<usize>> = view_scores
+            .iter()
+            .map(|row| {
+                let mut order: Vec<usize> = (0..row.len()).collect();
+                order.sort_by(|&a, &b| row[b].total_cmp(&row[a]).then(a.cmp(&b)));
+                order
+            })
+            .collect();
+        let keep_angles = self.angles_per_depth.clamp(1, cfg.angles);
         let mut out: Vec<(Grasp, u32)> = Vec::new();
-        for (s, &seed) in seeds.iter().enumerate() {
-            let approach = self.model.views[views[s] as usize];
-            let p = points[seed as usize] + mean;
-            for (d, &depth_m) in cfg.depths_m.iter().enumerate() {
-                let score = scores[s][d].clamp(0.0, 1.0) * graspable[s];
-                if score < MIN_SCORE {
-                    continue;
+        let mut order: Vec<usize> = Vec::with_capacity(cfg.angles);
+        for rank in 0..views_per_seed.clamp(1, cfg.views) {
+            let views: Vec<usize> = ranked_views.iter().map(|r| r[rank]).collect();
+            let heads = self.model.operate(&points, &seeds, &views, &hidden)?;
+            let scores = heads.scores.to_vec3::<f32>()?; // [S, D, A]
+            let logits = heads.angle_logits.to_vec3::<f32>()?;
+            let widths = heads.widths_m.to_vec3::<f32>()?;
+            for (s, &seed) in seeds.iter().enumerate() {
+                let approach = self.model.views[views[s]];
+                let p = points[seed as usize] + mean;
+                for (d, &depth_m) in cfg.depths_m.iter().enumerate() {
+                    // Angles by their classification logit, best first (ties: the lower index).
+                    order.clear();
+                    order.extend(0..cfg.angles);
+                    order.sort_by(|&a, &b| logits[s][d][b].total_cmp(&logits[s][d][a]).then(a.cmp(&b)));
+                    for &a in &order[..keep_angles] {
+                        let score = scores[s][d][a].clamp(0.0, 1.0) * graspable[s];
+                        if score < MIN_SCORE {
+                            continue;
+                        }
+                        let grasp = Grasp {
+                            center_m: p + approach * (depth_m - self.tcp_to_fingertip_m),
+                            approach,
+                            closing: closing_direction(approach, a, cfg.angles),
+                            width_m: widths[s][d][a].clamp(0.0, 0.1),
+                            depth_m: self.tcp_to_fingertip_m,
+                            score,
+                        };
+                        out.push((grasp, cloud_index[seed as usize]));
+                    }
                 }
-                let grasp = Grasp {
-                    center_m: p + approach * (depth_m - self.tcp_to_fingertip_m),
-                    approach,
-                    closing: closing_direction(approach, angles[s][d] as usize, cfg.angles),
-                    width_m: widths[s][d].clamp(0.0, 0.1),
-                    depth_m: self.tcp_to_fingertip_m,
-                    score,
-                };
-                out.push((grasp, cloud_index[seed as usize]));
             }
         }
         out.sort_by(|a, b| b.0.score.total_cmp(&a.0.score));

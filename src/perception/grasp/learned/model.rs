@@ -8,6 +8,7 @@ use std::path::Path;
 
 use candle_core::{DType, Device, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, VarMap, linear};
+use rayon::prelude::*;
 
 use super::config::GraspNetConfig;
 use super::cylinder::{Cylinder, cylinder_group};
@@ -133,15 +134,21 @@ impl GraspModel {
         let k = cfg.cylinder_points;
         let scales = cfg.cylinder_scales();
         let grid = PointGrid::new(points, 0.02);
-        let mut found = Vec::new();
-        // [S, scales, k, 3], seed-major.
-        let mut coords = Vec::with_capacity(s * scales.len() * k * 3);
-        for (&seed, &v) in seeds.iter().zip(views) {
-            for &(radius_m, depth_m) in &scales {
-                let c = Cylinder { radius_m, depth_m, back_m: cfg.cylinder_back_m };
-                coords.extend(cylinder_group(points, &grid, seed, self.views[v], &c, k, &mut found));
-            }
-        }
+        // [S, scales, k, 3], seed-major (the seeds grouped in parallel, kept in order).
+        let per_seed: Vec<Vec<f32>> = seeds
+            .par_iter()
+            .zip(views)
+            .map(|(&seed, &v)| {
+                let mut found = Vec::new();
+                let mut coords = Vec::with_capacity(scales.len() * k * 3);
+                for &(radius_m, depth_m) in &scales {
+                    let c = Cylinder { radius_m, depth_m, back_m: cfg.cylinder_back_m };
+                    coords.extend(cylinder_group(points, &grid, seed, self.views[v], &c, k, &mut found));
+                }
+                coords
+            })
+            .collect();
+        let coords = per_seed.concat();
         let coords = Tensor::from_vec(coords, (s * scales.len() * k, 3), &self.device)?;
         // Shared MLP and max pooling per cylinder (equation 4), the scales fused by the 1-D
         // convolution (equation 3).

@@ -4,6 +4,8 @@
 //!
 //! They choose indices, so they pass no gradient; the model gathers features with them.
 
+use rayon::prelude::*;
+
 use crate::geometry::Aabb;
 use crate::math::Vec3;
 use crate::perception::grasp::point_grid::PointGrid;
@@ -16,29 +18,61 @@ pub fn farthest_point_sample(points: &[Vec3], count: usize, first: usize) -> Vec
     if n == 0 || count == 0 {
         return Vec::new();
     }
+    // Coordinates apart (the distance update vectorises), the argmax a second pass.
+    let xs: Vec<f32> = points.iter().map(|p| p.x).collect();
+    let ys: Vec<f32> = points.iter().map(|p| p.y).collect();
+    let zs: Vec<f32> = points.iter().map(|p| p.z).collect();
     let mut chosen = Vec::with_capacity(count);
     let mut nearest_sq = vec![f32::INFINITY; n];
     let mut current = first.min(n - 1);
     for _ in 0..count.min(n) {
         chosen.push(current as u32);
         let c = points[current];
-        let mut best = (f32::NEG_INFINITY, 0usize);
-        for (i, p) in points.iter().enumerate() {
-            let d = (*p - c).length_squared();
-            let m = &mut nearest_sq[i];
-            if d < *m {
-                *m = d;
-            }
-            if *m > best.0 {
-                best = (*m, i);
-            }
+        for (((m, x), y), z) in nearest_sq.iter_mut().zip(&xs).zip(&ys).zip(&zs) {
+            let (dx, dy, dz) = (x - c.x, y - c.y, z - c.z);
+            *m = m.min(dx * dx + dy * dy + dz * dz);
         }
-        current = best.1;
+        current = argmax_first(&nearest_sq);
     }
     while chosen.len() < count {
         chosen.push(chosen[0]);
     }
     chosen
+}
+
+/// Grid cell of the neighbour search of the interpolation, metres (a few spacings of the first
+/// abstraction's centres on a table top: measured on a paper-table4 cloud, 1.7 ms for 4,096
+/// queries against 2 cm cells' 4.7 and the full scan's 6-8).
+const IDW_CELL_M: f32 = 0.06;
+
+/// The index of the largest value, the lowest index among equal ones (NaN never wins). Eight
+/// lanes kept apart so that the comparisons vectorise, then the lanes merged.
+fn argmax_first(values: &[f32]) -> usize {
+    const LANES: usize = 8;
+    let mut best = [f32::NEG_INFINITY; LANES];
+    let mut at = [0u32; LANES];
+    let chunks = values.chunks_exact(LANES);
+    let tail = chunks.remainder();
+    for (c, chunk) in chunks.enumerate() {
+        for j in 0..LANES {
+            let take = chunk[j] > best[j];
+            best[j] = if take { chunk[j] } else { best[j] };
+            at[j] = if take { (c * LANES + j) as u32 } else { at[j] };
+        }
+    }
+    let base = values.len() - tail.len();
+    let mut out = (f32::NEG_INFINITY, 0usize);
+    for j in 0..LANES {
+        if best[j] > out.0 || (best[j] == out.0 && (at[j] as usize) < out.1) {
+            out = (best[j], at[j] as usize);
+        }
+    }
+    for (j, &v) in tail.iter().enumerate() {
+        if v > out.0 {
+            out = (v, base + j);
+        }
+    }
+    out.1
 }
 
 /// For each centre, the indices of up to `k` points of `points` within `radius_m`, in index
@@ -85,25 +119,49 @@ fn nearest(points: &[Vec3], c: Vec3) -> u32 {
 /// without dividing by zero. `known` must hold at least `k` points.
 pub fn interpolation_weights(known: &[Vec3], queries: &[Vec3], k: usize, power: f32) -> (Vec<u32>, Vec<f32>) {
     assert!(known.len() >= k && k > 0, "interpolation needs at least {k} known points, got {}", known.len());
-    let mut idx = Vec::with_capacity(queries.len() * k);
-    let mut w = Vec::with_capacity(queries.len() * k);
-    let mut best: Vec<(f32, u32)> = Vec::with_capacity(k + 1);
-    for q in queries {
-        best.clear();
-        for (i, p) in known.iter().enumerate() {
-            let d = (*p - *q).length_squared();
-            if best.len() < k || d < best[best.len() - 1].0 {
-                let at = best.partition_point(|(bd, _)| *bd <= d);
-                best.insert(at, (d, i as u32));
-                best.truncate(k);
+    // Queries are independent: in parallel, in chunks, the chunks' rows in order. Each
+    // query's neighbours from a grid over the known points: the box around it grows until it
+    // holds `k` points with the k-th no farther than the box's half-size (every point outside
+    // is farther), then they are ranked by (distance, index) as a full scan would rank them.
+    let grid = PointGrid::new(known, IDW_CELL_M);
+    let rows: Vec<(Vec<u32>, Vec<f32>)> = queries
+        .par_chunks(256)
+        .map(|chunk| {
+            let mut idx = Vec::with_capacity(chunk.len() * k);
+            let mut w = Vec::with_capacity(chunk.len() * k);
+            let mut near: Vec<(f32, u32)> = Vec::new();
+            for q in chunk {
+                let mut half = IDW_CELL_M;
+                loop {
+                    near.clear();
+                    let bounds = Aabb { min: *q - Vec3::splat(half), max: *q + Vec3::splat(half) };
+                    grid.for_each_near(&bounds, |i| near.push(((known[i as usize] - *q).length_squared(), i)));
+                    if near.len() >= k {
+                        near.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                        if near[k - 1].0 <= half * half || near.len() == known.len() {
+                            break;
+                        }
+                    } else if near.len() == known.len() {
+                        break;
+                    }
+                    half *= 2.0;
+                }
+                let best = &mut near[..k];
+                best.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                let inv: Vec<f32> = best.iter().map(|(d, _)| d.sqrt().max(1e-8).powf(-power)).collect();
+                let sum: f32 = inv.iter().sum();
+                for ((_, i), v) in best.iter().zip(&inv) {
+                    idx.push(*i);
+                    w.push(v / sum);
+                }
             }
-        }
-        let inv: Vec<f32> = best.iter().map(|(d, _)| d.sqrt().max(1e-8).powf(-power)).collect();
-        let sum: f32 = inv.iter().sum();
-        for ((_, i), v) in best.iter().zip(&inv) {
-            idx.push(*i);
-            w.push(v / sum);
-        }
+            (idx, w)
+        })
+        .collect();
+    let (mut idx, mut w) = (Vec::with_capacity(queries.len() * k), Vec::with_capacity(queries.len() * k));
+    for (i, v) in rows {
+        idx.extend(i);
+        w.extend(v);
     }
     (idx, w)
 }
@@ -164,9 +222,17 @@ mod tests {
 
     #[test]
     fn interpolation_weights_are_inverse_distance_and_sum_to_one() {
+        // Sparse (the search box grows several times) and dense (the first box holds them).
+        for (n, m) in [(60, 20), (1500, 400)] {
+            check_against_brute_force(&cloud(n, 3), &cloud(m, 4));
+        }
         let known = cloud(60, 3);
-        let queries = cloud(20, 4);
-        let (idx, w) = interpolation_weights(&known, &queries, 3, 2.0);
+        let (_, w) = interpolation_weights(&known, &known[..1], 3, 2.0);
+        assert!(w[0] > 0.999, "a coincident point takes the weight");
+    }
+
+    fn check_against_brute_force(known: &[Vec3], queries: &[Vec3]) {
+        let (idx, w) = interpolation_weights(known, queries, 3, 2.0);
         for (q, (ii, ww)) in queries.iter().zip(idx.chunks(3).zip(w.chunks(3))) {
             let mut all: Vec<(f32, u32)> =
                 known.iter().enumerate().map(|(i, p)| ((*p - *q).length_squared(), i as u32)).collect();
@@ -177,7 +243,5 @@ mod tests {
             let d1 = all[1].0.sqrt();
             assert!((ww[0] / ww[1] - (d1 / d0).powi(2)).abs() < 1e-3 * ww[0] / ww[1]);
         }
-        let (_, w) = interpolation_weights(&known, &known[..1], 3, 2.0);
-        assert!(w[0] > 0.999, "a coincident point takes the weight");
     }
 }
