@@ -268,14 +268,14 @@ pub struct GraspTrainArgs {
     /// The training folder: checkpoint, Adam's moments, state, `loss.csv`; a run resumes from it.
     #[arg(long, default_value = "results/runs/train-grasp")]
     pub work: PathBuf,
-    /// Training scenes (8-12 `seen` objects each).
-    #[arg(long, default_value_t = 48)]
+    /// Training scenes (8-12 `seen` objects each; the shipped model's 80).
+    #[arg(long, default_value_t = 80)]
     pub scenes: usize,
     /// Camera views per scene.
     #[arg(long, default_value_t = 4)]
     pub views: usize,
-    /// Steps in all (a resumed run counts the earlier ones).
-    #[arg(long, default_value_t = 3000)]
+    /// Steps in all (a resumed run counts the earlier ones; the shipped model's 3600).
+    #[arg(long, default_value_t = 3600)]
     pub steps: usize,
     /// Views per step.
     #[arg(long, default_value_t = 2)]
