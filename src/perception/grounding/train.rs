@@ -235,6 +235,17 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         vars_mut.load(&files.checkpoint).with_context(|| files.checkpoint.display().to_string())?;
         optimizer.load(&files.optimizer, state.step)?;
         eprintln!("resuming {} at step {} ({:.0} s trained)", opts.work.display(), state.step, state.elapsed_s);
+        let mut state = state;
+        // A time-budgeted run resumed with a larger budget goes on (the learning rate then
+        // follows the new budget's schedule from the time already trained: a warm restart).
+        if state.total_steps.is_none()
+            && opts.steps.is_none()
+            && let Some(minutes) = opts.minutes
+            && state.budget_s.is_some_and(|b| minutes * 60.0 > b)
+        {
+            state.budget_s = Some(minutes * 60.0);
+            state.done = false;
+        }
         state
     } else {
         TrainState {
