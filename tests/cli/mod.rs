@@ -383,6 +383,38 @@ fn the_smoke_run_with_the_shipped_models_passes_the_gate_against_its_committed_b
 }
 
 #[test]
+fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_baseline() {
+    // 24 of the 120 trials (four a group) with the defaults: enough that the Fisher test fails
+    // a real drop (9 / 24 committed; 3 / 24 would fail), in a few seconds.
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("slice");
+    let o = graspbench(&[
+        "run",
+        "scenarios/paper-table4.toml",
+        "--trials",
+        "24",
+        "--no-trace",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = graspbench(&[
+        "gate",
+        out.join("summary.json").to_str().unwrap(),
+        "--baseline",
+        "results/baselines/paper-table4-24.json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let worse = summary_file(tmp.path(), "worse.json", 3, 24);
+    let mut worse_v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&worse).unwrap()).unwrap();
+    worse_v["grounding"] = "learned".into();
+    worse_v["grasps"] = "learned".into();
+    std::fs::write(&worse, serde_json::to_string(&worse_v).unwrap()).unwrap();
+    let o = graspbench(&["gate", worse.to_str().unwrap(), "--baseline", "results/baselines/paper-table4-24.json"]);
+    assert_eq!(o.status.code(), Some(1), "3 / 24 against 9 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
+}
+
+#[test]
 fn the_gate_refuses_a_baseline_of_other_perception() {
     let tmp = tempfile::tempdir().unwrap();
     let base = summary_file(tmp.path(), "base.json", 114, 120);
