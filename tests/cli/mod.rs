@@ -385,7 +385,7 @@ fn the_smoke_run_with_the_shipped_models_passes_the_gate_against_its_committed_b
 #[test]
 fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_baseline() {
     // 24 of the 120 trials (four a group) with the defaults: enough that the Fisher test fails
-    // a real drop (9 / 24 committed; 3 / 24 would fail), in a few seconds.
+    // a real drop (11 / 24 committed; 3 / 24 fails), in a few seconds.
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("slice");
     let o = graspbench(&[
@@ -411,7 +411,7 @@ fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_b
     worse_v["grasps"] = "learned".into();
     std::fs::write(&worse, serde_json::to_string(&worse_v).unwrap()).unwrap();
     let o = graspbench(&["gate", worse.to_str().unwrap(), "--baseline", "results/baselines/paper-table4-24.json"]);
-    assert_eq!(o.status.code(), Some(1), "3 / 24 against 9 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
+    assert_eq!(o.status.code(), Some(1), "3 / 24 against 11 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
 }
 
 #[test]
