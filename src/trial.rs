@@ -253,8 +253,9 @@ fn trial_body(
         }
         GraspSource::Oracle => PointCloud::new(),
     };
-    // The observed cloud prepared for the selection's collision step (learned grasps only).
-    let learned_params = analytic_params(&s.motion);
+    // The cloud checks' settings (the analytic detector's), and the observed cloud prepared
+    // for the selection's collision step (learned grasps only).
+    let cloud_params = analytic_params(&s.motion);
     let mut observed: Option<PreparedCloud> = None;
     let candidates: Vec<Grasp> = match perception.grasps {
         GraspSource::Oracle => {
@@ -270,8 +271,7 @@ fn trial_body(
             // The observed cloud only (rule 4): the noisy depth, the camera and the mask.
             let mut rng = trial_rng(harness.seed, plan.index as u64, Stream::Perception);
             let observation = cloud_observation(&cloud, &target_mask, &camera, &frame);
-            let params = analytic_params(&s.motion);
-            analytic_grasps(&observation, &harness.gripper, &params, &mut rng)
+            analytic_grasps(&observation, &harness.gripper, &cloud_params, &mut rng)
         }
         GraspSource::Learned => {
             let Some(detector) = harness.learned_grasps.as_deref() else {
@@ -285,7 +285,7 @@ fn trial_body(
             // The scene's grasps the arm can come down to; the selection keeps those on the
             // target and checks them against the observed cloud.
             let observation = cloud_observation(&cloud, &target_mask, &camera, &frame);
-            observed = Some(prepare_cloud(&observation, &learned_params, &mut rng));
+            observed = Some(prepare_cloud(&observation, &cloud_params, &mut rng));
             let max_tilt = s.motion.max_approach_tilt_deg.to_radians().cos();
             detection.grasps.into_iter().filter(|g| -g.approach.z >= max_tilt).collect()
         }
@@ -307,7 +307,7 @@ fn trial_body(
     let mut counts = SelectionCounts::default();
     let ranked = on_target_unique(&candidates, &camera, &region, NmsSettings::default(), &mut counts);
     let mut planning_ms = 0.0;
-    let check = observed.as_ref().map(|p| ObservedCheck::new(p, &harness.gripper, &learned_params));
+    let check = observed.as_ref().map(|p| ObservedCheck::new(p, &harness.gripper, &cloud_params));
     let chosen = first_feasible(
         &ranked,
         |g| check.as_ref().is_some_and(|c| c.rejects(g)),

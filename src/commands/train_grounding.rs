@@ -2,6 +2,8 @@
 //! trains the grounding model on the CPU (resuming its work folder), then writes the weights,
 //! their configuration and the tokenizer into the models folder.
 
+use std::path::Path;
+
 use anyhow::Context;
 use serde::Serialize;
 
@@ -78,7 +80,7 @@ fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
     let s = &trained.state;
     std::fs::copy(work.join("state.json"), args.out.join(format!("{stem}.state.json")))?;
     let provenance = Provenance {
-        command: std::env::args().collect::<Vec<_>>().join(" "),
+        command: portable_command(),
         data: s.data.clone(),
         seed: s.seed,
         steps: s.step,
@@ -101,4 +103,17 @@ fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
         work.join("loss.csv").display()
     );
     Ok(())
+}
+
+/// The command line as a user reruns it: `graspbench` for the program however it was
+/// started, paths inside the working directory relative to it (the record is committed
+/// beside the weights and must not name this machine's folders).
+fn portable_command() -> String {
+    let cwd = std::env::current_dir().ok();
+    let mut words = vec!["graspbench".to_string()];
+    for arg in std::env::args().skip(1) {
+        let relative = cwd.as_ref().and_then(|c| Path::new(&arg).strip_prefix(c).ok().map(|r| r.display().to_string()));
+        words.push(relative.unwrap_or(arg));
+    }
+    words.join(" ")
 }

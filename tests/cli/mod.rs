@@ -325,6 +325,30 @@ fn summary_file(dir: &Path, name: &str, successes: usize, trials: usize) -> Path
     path
 }
 
+/// `summary_file` as a run of other perception would write it.
+fn summary_file_of(dir: &Path, name: &str, successes: usize, trials: usize, grounding: &str, grasps: &str) -> PathBuf {
+    let path = summary_file(dir, name, successes, trials);
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    v["grounding"] = grounding.into();
+    v["grasps"] = grasps.into();
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    path
+}
+
+/// `graspbench gate SUMMARY --baseline BASELINE`.
+fn gate(summary: &Path, baseline: &str) -> std::process::Output {
+    graspbench(&["gate", summary.to_str().unwrap(), "--baseline", baseline])
+}
+
+/// Runs `args` into `out` and asserts it succeeded; the run's summary.
+fn run_into(out: &Path, args: &[&str]) -> PathBuf {
+    let mut all = args.to_vec();
+    all.extend(["--no-trace", "--out", out.to_str().unwrap()]);
+    let o = graspbench(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    out.join("summary.json")
+}
+
 #[test]
 fn the_gate_passes_equal_rates_and_fails_a_real_drop() {
     let tmp = tempfile::tempdir().unwrap();
@@ -358,12 +382,7 @@ fn the_smoke_run_passes_the_gate_against_its_committed_baseline() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("smoke");
     run_smoke(&out, &[]);
-    let o = graspbench(&[
-        "gate",
-        out.join("summary.json").to_str().unwrap(),
-        "--baseline",
-        "results/baselines/smoke-oracle-oracle.json",
-    ]);
+    let o = gate(&out.join("summary.json"), "results/baselines/smoke-oracle-oracle.json");
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
 }
 
@@ -371,14 +390,10 @@ fn the_smoke_run_passes_the_gate_against_its_committed_baseline() {
 fn the_smoke_run_with_the_shipped_models_passes_the_gate_against_its_committed_baseline() {
     // The defaults: the paper's method, learned grounding and learned grasps.
     let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("smoke");
-    let o = graspbench(&["run", "scenarios/smoke.toml", "--no-trace", "--out", out.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary_path = run_into(&tmp.path().join("smoke"), &["run", "scenarios/smoke.toml"]);
+    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&summary_path).unwrap()).unwrap();
     assert_eq!((summary["grounding"].as_str(), summary["grasps"].as_str()), (Some("learned"), Some("learned")));
-    let o =
-        graspbench(&["gate", out.join("summary.json").to_str().unwrap(), "--baseline", "results/baselines/smoke.json"]);
+    let o = gate(&summary_path, "results/baselines/smoke.json");
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
 }
 
@@ -387,30 +402,12 @@ fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_b
     // 24 of the 120 trials (four a group) with the defaults: enough that the Fisher test fails
     // a real drop (11 / 24 committed; 3 / 24 fails), in a few seconds.
     let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("slice");
-    let o = graspbench(&[
-        "run",
-        "scenarios/paper-table4.toml",
-        "--trials",
-        "24",
-        "--no-trace",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let o = graspbench(&[
-        "gate",
-        out.join("summary.json").to_str().unwrap(),
-        "--baseline",
-        "results/baselines/paper-table4-24.json",
-    ]);
+    let baseline = "results/baselines/paper-table4-24.json";
+    let summary = run_into(&tmp.path().join("slice"), &["run", "scenarios/paper-table4.toml", "--trials", "24"]);
+    let o = gate(&summary, baseline);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
-    let worse = summary_file(tmp.path(), "worse.json", 3, 24);
-    let mut worse_v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&worse).unwrap()).unwrap();
-    worse_v["grounding"] = "learned".into();
-    worse_v["grasps"] = "learned".into();
-    std::fs::write(&worse, serde_json::to_string(&worse_v).unwrap()).unwrap();
-    let o = graspbench(&["gate", worse.to_str().unwrap(), "--baseline", "results/baselines/paper-table4-24.json"]);
+    let worse = summary_file_of(tmp.path(), "worse.json", 3, 24, "learned", "learned");
+    let o = gate(&worse, baseline);
     assert_eq!(o.status.code(), Some(1), "3 / 24 against 11 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
 }
 
@@ -418,10 +415,7 @@ fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_b
 fn the_gate_refuses_a_baseline_of_other_perception() {
     let tmp = tempfile::tempdir().unwrap();
     let base = summary_file(tmp.path(), "base.json", 114, 120);
-    let mut learned: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&base).unwrap()).unwrap();
-    learned["grounding"] = "learned".into();
-    let path = tmp.path().join("learned.json");
-    std::fs::write(&path, serde_json::to_string(&learned).unwrap()).unwrap();
+    let path = summary_file_of(tmp.path(), "learned.json", 114, 120, "learned", "oracle");
     expect_input_error(
         &["gate", path.to_str().unwrap(), "--baseline", base.to_str().unwrap()],
         "learned.json",

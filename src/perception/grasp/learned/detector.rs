@@ -12,6 +12,7 @@ use candle_nn::VarMap;
 use super::config::GraspNetConfig;
 use super::data::{Workspace, draw_indices};
 use super::model::{GraspModel, centre_cloud};
+use super::point_ops::argmax_first;
 use super::seeds::{balanced_seeds, cluster_by_centre};
 use crate::math::Vec3;
 use crate::perception::grasp::Grasp;
@@ -34,8 +35,6 @@ pub struct LearnedDetector {
     pub workspace: Workspace,
     /// How far the fingertips reach past a grasp's centre, metres (the gripper's).
     pub tcp_to_fingertip_m: f32,
-    /// In-plane angles kept per seed and depth, best first (default: [`ANGLES_PER_DEPTH`]).
-    pub angles_per_depth: usize,
     /// Approach views each seed is grouped and scored at, best first (default:
     /// [`VIEWS_PER_SEED`]).
     pub views_per_seed: usize,
@@ -47,9 +46,8 @@ pub struct LearnedDetector {
 /// one view, 37.9 and 44.3 with two; the model's time per view grows by about a third).
 pub const VIEWS_PER_SEED: usize = 2;
 
-/// In-plane angles a seed proposes at each depth, best first (a second angle at the same view
-/// measured below a second view: `seen` AP 33.5 against 35.5 on a checkpoint at 750 steps).
-pub const ANGLES_PER_DEPTH: usize = 1;
+// One in-plane angle per depth and view, the best: a second angle at the same view measured
+// below a second view (`seen` AP 33.5 against 35.5 on a checkpoint at 750 steps).
 
 /// A detection: the grasps (best first) and, for each, the cloud point its seed was.
 pub struct Detection {
@@ -79,14 +77,7 @@ impl LearnedDetector {
         cfg.validate().map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
         let (model, varmap) =
             GraspModel::load(&cfg, &weights).with_context(|| format!("loading the weights {}", weights.display()))?;
-        Ok(Self {
-            model,
-            varmap,
-            workspace: Workspace::default(),
-            tcp_to_fingertip_m,
-            angles_per_depth: ANGLES_PER_DEPTH,
-            views_per_seed: VIEWS_PER_SEED,
-        })
+        Ok(Self { model, varmap, workspace: Workspace::default(), tcp_to_fingertip_m, views_per_seed: VIEWS_PER_SEED })
     }
 
     /// Grasps on the cloud (world frame).
@@ -129,9 +120,7 @@ impl LearnedDetector {
                 order
             })
             .collect();
-        let keep_angles = self.angles_per_depth.clamp(1, cfg.angles);
         let mut out: Vec<(Grasp, u32)> = Vec::new();
-        let mut order: Vec<usize> = Vec::with_capacity(cfg.angles);
         for rank in 0..views_per_seed.clamp(1, cfg.views) {
             let views: Vec<usize> = ranked_views.iter().map(|r| r[rank]).collect();
             let heads = self.model.operate(&points, &seeds, &views, &hidden)?;
@@ -142,25 +131,21 @@ impl LearnedDetector {
                 let approach = self.model.views[views[s]];
                 let p = points[seed as usize] + mean;
                 for (d, &depth_m) in cfg.depths_m.iter().enumerate() {
-                    // Angles by their classification logit, best first (ties: the lower index).
-                    order.clear();
-                    order.extend(0..cfg.angles);
-                    order.sort_by(|&a, &b| logits[s][d][b].total_cmp(&logits[s][d][a]).then(a.cmp(&b)));
-                    for &a in &order[..keep_angles] {
-                        let score = scores[s][d][a].clamp(0.0, 1.0) * graspable[s];
-                        if score < MIN_SCORE {
-                            continue;
-                        }
-                        let grasp = Grasp {
-                            center_m: p + approach * (depth_m - self.tcp_to_fingertip_m),
-                            approach,
-                            closing: closing_direction(approach, a, cfg.angles),
-                            width_m: widths[s][d][a].clamp(0.0, 0.1),
-                            depth_m: self.tcp_to_fingertip_m,
-                            score,
-                        };
-                        out.push((grasp, cloud_index[seed as usize]));
+                    // The angle of the largest classification logit (ties: the lower index).
+                    let a = argmax_first(&logits[s][d]);
+                    let score = scores[s][d][a].clamp(0.0, 1.0) * graspable[s];
+                    if score < MIN_SCORE {
+                        continue;
                     }
+                    let grasp = Grasp {
+                        center_m: p + approach * (depth_m - self.tcp_to_fingertip_m),
+                        approach,
+                        closing: closing_direction(approach, a, cfg.angles),
+                        width_m: widths[s][d][a].clamp(0.0, 0.1),
+                        depth_m: self.tcp_to_fingertip_m,
+                        score,
+                    };
+                    out.push((grasp, cloud_index[seed as usize]));
                 }
             }
         }

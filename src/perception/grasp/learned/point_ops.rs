@@ -47,7 +47,7 @@ const IDW_CELL_M: f32 = 0.06;
 
 /// The index of the largest value, the lowest index among equal ones (NaN never wins). Eight
 /// lanes kept apart so that the comparisons vectorise, then the lanes merged.
-fn argmax_first(values: &[f32]) -> usize {
+pub(crate) fn argmax_first(values: &[f32]) -> usize {
     const LANES: usize = 8;
     let mut best = [f32::NEG_INFINITY; LANES];
     let mut at = [0u32; LANES];
