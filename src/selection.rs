@@ -1,8 +1,15 @@
 //! Grasp selection, the paper's section 3.4 step 4: of the detector's candidates keep those
 //! whose centre projects inside the grounded mask (inside its box when the mask is empty),
-//! suppress near-duplicate poses, drop those that collide with the observed cloud, and take
+//! drop those that collide with the observed cloud, suppress near-duplicate poses, and take
 //! the best-scored one the arm can reach; every rejection is counted by its reason.
+//!
+//! Collisions come before the pose NMS, as in GraspNet-baseline's pipeline (collision
+//! detection, then NMS): the other way round, a colliding best grasp suppresses its free
+//! neighbours with it. (Measured with a learned model whose scores favour deep grasps: on
+//! the mouse, 3.5 cm tall, each NMS cluster's best was a deep grasp into the table, and 10 of
+//! 20 trials ended with every survivor of the NMS colliding.)
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::perception::grasp::Grasp;
@@ -41,10 +48,10 @@ pub struct SelectionCounts {
     pub candidates: usize,
     /// Centre outside the target's mask (or box).
     pub off_target: usize,
-    /// Suppressed by a better grasp of nearly the same pose.
-    pub suppressed: usize,
     /// Colliding with the observed cloud or the table.
     pub colliding: usize,
+    /// Suppressed by a better free grasp of nearly the same pose.
+    pub suppressed: usize,
     /// No motion plan: IK of the pregrasp, or the straight approach or lift, failed.
     pub unreachable: usize,
     /// Candidates left untried once one was chosen.
@@ -52,9 +59,9 @@ pub struct SelectionCounts {
 }
 
 impl SelectionCounts {
-    /// The candidates left after the image and pose steps, before collisions and the IK.
+    /// The candidates left after the image, collision and pose steps, before the IK.
     pub fn after_nms(&self) -> usize {
-        self.candidates - self.off_target - self.suppressed
+        self.candidates - self.off_target - self.colliding - self.suppressed
     }
 }
 
@@ -111,39 +118,38 @@ pub fn centre_on_target(grasp: &Grasp, camera: &Camera, region: &TargetRegion) -
     }
 }
 
-/// The image and pose steps: the candidates on the target, best score first, without
-/// near-duplicates; `counts` gets the candidates and what these steps dropped.
-pub fn on_target_unique(
+/// The image, collision and pose steps: the candidates on the target that `collides` (the
+/// observed-cloud check; `|_| false` for grasps already checked against the true scene) lets
+/// through, best score first, without near-duplicates; `counts` gets the candidates and what
+/// these steps dropped.
+pub fn on_target_free_unique(
     candidates: &[Grasp],
     camera: &Camera,
     region: &TargetRegion,
+    collides: &(dyn Fn(&Grasp) -> bool + Sync),
     nms: NmsSettings,
     counts: &mut SelectionCounts,
 ) -> Vec<Grasp> {
     counts.candidates = candidates.len();
     let on: Vec<Grasp> = candidates.iter().copied().filter(|g| centre_on_target(g, camera, region)).collect();
     counts.off_target = candidates.len() - on.len();
-    let kept = pose_nms(&on, nms.translation_m, nms.rotation_deg);
-    counts.suppressed = on.len() - kept.len();
+    let keep: Vec<bool> = on.par_iter().map(|g| !collides(g)).collect();
+    let free: Vec<Grasp> = on.iter().zip(keep).filter(|(_, k)| *k).map(|(g, _)| *g).collect();
+    counts.colliding = on.len() - free.len();
+    let kept = pose_nms(&free, nms.translation_m, nms.rotation_deg);
+    counts.suppressed = free.len() - kept.len();
     kept
 }
 
-/// The collision and reachability steps over `ranked` (best first): the first grasp that does
-/// not collide and that `plan` can plan, with its plan and its index in `ranked`. `collides`
-/// is the observed-cloud check (pass `|_| false` for grasps already checked against the true
-/// scene). The failure of the best colliding-free grasp is returned when none is reachable.
-pub fn first_feasible<P, E>(
+/// The reachability step over `ranked` (best first): the first grasp that `plan` can plan,
+/// with its plan and its index in `ranked`; the failure of the best one when none is.
+pub fn first_reachable<P, E>(
     ranked: &[Grasp],
-    mut collides: impl FnMut(&Grasp) -> bool,
     mut plan: impl FnMut(&Grasp) -> Result<P, E>,
     counts: &mut SelectionCounts,
 ) -> Result<(usize, P), Option<E>> {
     let mut first_error = None;
     for (i, g) in ranked.iter().enumerate() {
-        if collides(g) {
-            counts.colliding += 1;
-            continue;
-        }
         match plan(g) {
             Ok(p) => {
                 counts.untried = ranked.len() - i - 1;
@@ -215,27 +221,23 @@ mod tests {
         let region = TargetRegion { mask: &mask, box_px: None };
         let candidates = [
             grasp_at(0.1, 0.0, 0.9),    // best: collides
-            grasp_at(0.105, 0.0, 0.8),  // 5 mm from the best: suppressed
-            grasp_at(0.1, 0.05, 0.7),   // unreachable
+            grasp_at(0.105, 0.0, 0.8),  // 5 mm from the colliding best: kept, but unreachable
+            grasp_at(0.107, 0.0, 0.75), // suppressed by the one above
             grasp_at(0.1, -0.05, 0.6),  // chosen
             grasp_at(0.1, -0.052, 0.1), // suppressed by the chosen one
             grasp_at(-0.2, 0.0, 1.0),   // off target
             grasp_at(0.14, 0.0, 0.05),  // left untried
         ];
         let mut counts = SelectionCounts::default();
-        let ranked = on_target_unique(&candidates, &cam, &region, NmsSettings::default(), &mut counts);
-        assert_eq!(ranked.iter().map(|g| g.score).collect::<Vec<_>>(), [0.9, 0.7, 0.6, 0.05]);
-        let chosen = first_feasible(
-            &ranked,
-            |g| g.score == 0.9,
-            |g| if g.score == 0.7 { Err("no IK") } else { Ok(g.score) },
-            &mut counts,
-        );
-        assert_eq!(chosen, Ok((2, 0.6)));
+        let collides = |g: &Grasp| g.score == 0.9;
+        let ranked = on_target_free_unique(&candidates, &cam, &region, &collides, NmsSettings::default(), &mut counts);
+        assert_eq!(ranked.iter().map(|g| g.score).collect::<Vec<_>>(), [0.8, 0.6, 0.05]);
+        let chosen = first_reachable(&ranked, |g| if g.score == 0.8 { Err("no IK") } else { Ok(g.score) }, &mut counts);
+        assert_eq!(chosen, Ok((1, 0.6)));
         let want =
-            SelectionCounts { candidates: 7, off_target: 1, suppressed: 2, colliding: 1, unreachable: 1, untried: 1 };
+            SelectionCounts { candidates: 7, off_target: 1, colliding: 1, suppressed: 2, unreachable: 1, untried: 1 };
         assert_eq!(counts, want);
-        assert_eq!(counts.after_nms(), 4);
+        assert_eq!(counts.after_nms(), 3);
     }
 
     #[test]
@@ -261,8 +263,7 @@ mod tests {
     fn with_nothing_reachable_the_first_reason_is_returned() {
         let ranked = [grasp_at(0.0, 0.0, 0.9), grasp_at(0.1, 0.0, 0.8)];
         let mut counts = SelectionCounts::default();
-        let got: Result<(usize, ()), _> =
-            first_feasible(&ranked, |_| false, |g| Err(format!("{}", g.score)), &mut counts);
+        let got: Result<(usize, ()), _> = first_reachable(&ranked, |g| Err(format!("{}", g.score)), &mut counts);
         assert_eq!(got, Err(Some("0.9".to_string())));
         assert_eq!(counts.unreachable, 2);
     }

@@ -21,7 +21,7 @@ use crate::scenario::TrialPlan;
 use crate::scene::view::render_scene;
 use crate::scene::{Scene, settle};
 use crate::selection::{
-    NmsSettings, SelectionCounts, TargetRegion, dilate_mask, first_feasible, mask_box, on_target_unique,
+    NmsSettings, SelectionCounts, TargetRegion, dilate_mask, first_reachable, mask_box, on_target_free_unique,
 };
 use crate::sensor::{Camera, Frame, PointCloud, RayGrid, Renderer};
 
@@ -298,19 +298,19 @@ fn trial_body(
     }
 
     // Selection (the paper's section 3.4, step 4): the candidates whose centre is on the
-    // target's mask, pose NMS, collisions, the best the arm can reach. The oracle's grasps are
+    // target's mask, collisions, pose NMS, the best the arm can reach. The oracle's grasps are
     // collision-free against the true scene and the analytic detector checks the observed
     // cloud itself, so only the learned detector's are checked here.
     let t = Instant::now();
     let velocity_scale = s.robot.velocity_scale as f64;
     let region = TargetRegion { mask: &target_mask, box_px: Some(target_box) };
     let mut counts = SelectionCounts::default();
-    let ranked = on_target_unique(&candidates, &camera, &region, NmsSettings::default(), &mut counts);
-    let mut planning_ms = 0.0;
     let check = observed.as_ref().map(|p| ObservedCheck::new(p, &harness.gripper, &cloud_params));
-    let chosen = first_feasible(
+    let collides = |g: &Grasp| check.as_ref().is_some_and(|c| c.rejects(g));
+    let ranked = on_target_free_unique(&candidates, &camera, &region, &collides, NmsSettings::default(), &mut counts);
+    let mut planning_ms = 0.0;
+    let chosen = first_reachable(
         &ranked,
-        |g| check.as_ref().is_some_and(|c| c.rejects(g)),
         |g| {
             let t = Instant::now();
             let planned = plan_grasp(&driver, g, &s.motion, velocity_scale);

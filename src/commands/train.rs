@@ -53,6 +53,7 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
         gripper: gripper.clone(),
         params: scene_analytic_params(),
         depths_m: LabelParams::default().depths_m,
+        offset: cfg.offset_head,
     });
     let views = training_views(&data, &tables, &surfaces, &check, args.seed, args.scenes, args.views, &cfg, &|i| {
         if i % 8 == 0 {
@@ -116,11 +117,13 @@ fn model_card(
          The grasp model of Li et al. 2025 (section 3.3), scaled for two CPU cores; see\n\
          `src/perception/grasp/learned/`. {} parameters.\n\n\
          - Input: {} points of the workspace cloud (the paper: 20,000); set abstractions of {} and {}\n\
-           centres; width {}; {} seeds; {} views, {} angles, {} depths; local attention {}.\n\
+           centres; width {}; {} seeds; {} views, {} angles, {} depths; local attention {}; offset head {}.\n\
          - Data: {} rendered views of {} `seen` scenes at seed {} (the evaluation scenes use another\n\
-           seed), noisy depth as the camera sees it; force-closure labels from `data/labels`, each\n\
-           seed's label grasps kept only where the gripper clears the true scene (collision labels,\n\
-           `learned/collision_targets.rs`).\n\
+           seed), noisy depth as the camera sees it; force-closure labels from `data/labels`. The\n\
+           views, the graspable flag, the angles, widths, offsets and tolerances count only the label\n\
+           grasps where the gripper clears the true scene (collision labels,\n\
+           `learned/collision_targets.rs`); the scores count every label grasp of a cell (the\n\
+           detector's grasps are checked for collisions at test time).\n\
          - Training: {} of {} steps, {} views a step, Adam at {} (cosine to a tenth), seed {};\n\
            {:.0} s of training on this machine.\n\
          - Made by: `graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}`\n\
@@ -137,6 +140,7 @@ fn model_card(
         cfg.angles,
         cfg.depths_m.len(),
         if cfg.ablation { "off" } else { "on" },
+        if cfg.offset_head { "on" } else { "off" },
         views,
         args.scenes,
         args.seed,

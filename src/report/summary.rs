@@ -208,9 +208,9 @@ pub fn table_markdown(summary: &Summary) -> String {
     let c = &summary.selection;
     if c.candidates > 0 {
         s.push_str(&format!(
-            "Selection, over all trials: {} candidates; {} off the target's mask, {} suppressed by pose NMS, \
-             {} colliding, {} unreachable, {} left untried behind the chosen grasps.\n\n",
-            c.candidates, c.off_target, c.suppressed, c.colliding, c.unreachable, c.untried
+            "Selection, over all trials: {} candidates; {} off the target's mask, {} colliding, {} suppressed by \
+             pose NMS, {} unreachable, {} left untried behind the chosen grasps.\n\n",
+            c.candidates, c.off_target, c.colliding, c.suppressed, c.unreachable, c.untried
         ));
     }
     if !summary.median_stage_ms.is_empty() {

@@ -28,6 +28,9 @@ pub struct CollisionCheck {
     pub params: AnalyticParams,
     /// The label depths (fingertip reach past the grasp point), metres.
     pub depths_m: Vec<f32>,
+    /// Whether the model predicts the shift along the closing axis (its offset head), so
+    /// that the detector places the tcp between the contacts as the labels do.
+    pub offset: bool,
 }
 
 /// Each object's true surface in its own frame, at [`SURFACE_VOXEL_M`].
@@ -55,13 +58,14 @@ pub fn scene_colliders(world_from_object: &[Pose3], surfaces: &[&[Vec3]]) -> Vec
 
 impl CollisionCheck {
     /// The grasp the detector would output for label grasp `g` at label point `point_object`
-    /// (object frame): the tcp `depth - tip` past the point along the approach, no offset
-    /// along the closing axis (the model predicts none).
+    /// (object frame): the tcp `depth - tip` past the point along the approach, shifted by
+    /// `offset` along the closing axis when the model predicts that shift.
     pub fn placed(&self, world_from_object: &Pose3, point_object: Vec3, g: &TableGrasp) -> Grasp {
         let tip = self.gripper.tcp_to_fingertip_m;
         let reach = self.depths_m[g.depth as usize] - tip;
+        let shift = if self.offset { g.closing * g.offset_m } else { Vec3::ZERO };
         Grasp {
-            center_m: world_from_object.transform_point(point_object + g.approach * reach),
+            center_m: world_from_object.transform_point(point_object + g.approach * reach + shift),
             approach: world_from_object.rotation * g.approach,
             closing: world_from_object.rotation * g.closing,
             width_m: g.width_m,
@@ -97,6 +101,7 @@ mod tests {
             gripper: GripperModel::from_robot(&robot),
             params: AnalyticParams::default(),
             depths_m: vec![0.01, 0.02, 0.03, 0.04],
+            offset: true,
         }
     }
 
@@ -118,6 +123,7 @@ mod tests {
             depth: 1,
             score,
             width_m: 0.045,
+            offset_m: 0.0,
             tolerance_m: 0.01,
         };
         let point = Vec3::new(0.0, 0.0, half);

@@ -44,6 +44,11 @@ pub struct GraspNetConfig {
     pub local_neighbours: usize,
     /// The paper's baseline: no local attention and one cylinder scale (default: false).
     pub ablation: bool,
+    /// Whether OperationNet also regresses each cell's shift of the tcp along the closing
+    /// axis, to centre it between the contacts as the labels do (models trained before this
+    /// field have no such output: absent in a config file means false).
+    #[serde(default)]
+    pub offset_head: bool,
 }
 
 impl Default for GraspNetConfig {
@@ -75,6 +80,7 @@ impl GraspNetConfig {
             cylinder_points: 16,
             local_neighbours: 8,
             ablation: false,
+            offset_head: true,
         }
     }
 
@@ -94,6 +100,12 @@ impl GraspNetConfig {
             local_neighbours: 4,
             ..Self::cpu()
         }
+    }
+
+    /// OperationNet's outputs per cell: score, angle logit, width, and the offset with the
+    /// offset head.
+    pub fn operation_outputs(&self) -> usize {
+        if self.offset_head { 4 } else { 3 }
     }
 
     /// The cylinder scales the model groups with (one in the ablation).

@@ -1,7 +1,8 @@
 //! The learned detector at test time: the cloud's workspace points, drawn down to the model's
 //! input, encoded and segmented; seeds balanced over the predicted objects; per seed the best
 //! views ([`VIEWS_PER_SEED`]), and at each of them per depth the best in-plane angle with its
-//! score and width: scored 6-DoF grasps.
+//! score, width and (with the offset head) the tcp's shift along the closing axis: scored
+//! 6-DoF grasps.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -24,6 +25,9 @@ use crate::sensor::PointCloud;
 pub const DEFAULT_MODEL_DIR: &str = "assets/models/grasp";
 /// Grasps scoring below this are dropped.
 pub const MIN_SCORE: f32 = 0.02;
+/// The largest shift of a grasp's tcp along its closing axis, metres (half the widest
+/// opening).
+pub const MAX_OFFSET_M: f32 = 0.05;
 
 /// A trained model ready to detect.
 pub struct LearnedDetector {
@@ -42,7 +46,7 @@ pub struct LearnedDetector {
 
 /// Views each seed proposes grasps at, best first. GraspNet takes the best view only; the
 /// second gives the collision check and the pose NMS other approaches to the same point
-/// (measured on the shipped ablation model, `seen`: 27.4 graded grasps a view and AP 40.1 with
+/// (measured on an earlier ablation model, `seen`: 27.4 graded grasps a view and AP 40.1 with
 /// one view, 37.9 and 44.3 with two; the model's time per view grows by about a third).
 pub const VIEWS_PER_SEED: usize = 2;
 
@@ -127,6 +131,7 @@ impl LearnedDetector {
             let scores = heads.scores.to_vec3::<f32>()?; // [S, D, A]
             let logits = heads.angle_logits.to_vec3::<f32>()?;
             let widths = heads.widths_m.to_vec3::<f32>()?;
+            let offsets = heads.offsets_m.to_vec3::<f32>()?;
             for (s, &seed) in seeds.iter().enumerate() {
                 let approach = self.model.views[views[s]];
                 let p = points[seed as usize] + mean;
@@ -137,10 +142,14 @@ impl LearnedDetector {
                     if score < MIN_SCORE {
                         continue;
                     }
+                    // The tcp `depth - tip` past the seed along the approach, shifted along
+                    // the closing axis to the middle of the contacts (the offset head's).
+                    let closing = closing_direction(approach, a, cfg.angles);
+                    let shift = offsets[s][d][a].clamp(-MAX_OFFSET_M, MAX_OFFSET_M);
                     let grasp = Grasp {
-                        center_m: p + approach * (depth_m - self.tcp_to_fingertip_m),
+                        center_m: p + approach * (depth_m - self.tcp_to_fingertip_m) + closing * shift,
                         approach,
-                        closing: closing_direction(approach, a, cfg.angles),
+                        closing,
                         width_m: widths[s][d][a].clamp(0.0, 0.1),
                         depth_m: self.tcp_to_fingertip_m,
                         score,

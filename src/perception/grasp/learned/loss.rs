@@ -126,7 +126,12 @@ pub fn segmentation_loss(
 }
 
 /// Equations 13-16 over the seeds' heads and targets.
-pub fn grasp_loss(heads: &SeedHeads, targets: &[SeedTargets], w: &LossWeights) -> Result<(Tensor, [f32; 3])> {
+pub fn grasp_loss(
+    heads: &SeedHeads,
+    targets: &[SeedTargets],
+    w: &LossWeights,
+    offset_head: bool,
+) -> Result<(Tensor, [f32; 3])> {
     let device = heads.scores.device();
     let s = targets.len();
     let (_, nd, na) = heads.scores.dims3()?;
@@ -165,10 +170,16 @@ pub fn grasp_loss(heads: &SeedHeads, targets: &[SeedTargets], w: &LossWeights) -
     let holds: Vec<f32> = scores_t.iter().map(|&v| (v > 0.0) as u8 as f32).collect();
     let holds = tensor(holds, &[s, nd, na], device)?;
     let seed_mask = c.reshape((s, 1, 1))?.broadcast_as((s, nd, na))?.contiguous()?;
-    let scores_t = tensor(scores_t, &[s, nd, na], device)?;
-    let score = masked_mean(&smooth_l1(&heads.scores, &scores_t)?, &seed_mask)?;
+    // The scores regress every label grasp of the cell, free or not (see `targets`).
+    let closure_t = tensor(flat(&|t| &t.closure_scores), &[s, nd, na], device)?;
+    let score = masked_mean(&smooth_l1(&heads.scores, &closure_t)?, &seed_mask)?;
     let widths_t = tensor(flat(&|t| &t.widths_m), &[s, nd, na], device)?;
-    let width = masked_mean(&smooth_l1(&(&heads.widths_m * WIDTH_SCALE)?, &(widths_t * WIDTH_SCALE)?)?, &holds)?;
+    let mut width = smooth_l1(&(&heads.widths_m * WIDTH_SCALE)?, &(widths_t * WIDTH_SCALE)?)?;
+    if offset_head {
+        let offsets_t = tensor(flat(&|t| &t.offsets_m), &[s, nd, na], device)?;
+        width = (width + smooth_l1(&(&heads.offsets_m * WIDTH_SCALE)?, &(offsets_t * WIDTH_SCALE)?)?)?;
+    }
+    let width = masked_mean(&width, &holds)?;
     let rotation = ((angle + (score * w.score)?)? + (width * w.width)?)?;
     // Equation 16.
     let tol_t = tensor(flat(&|t| &t.tolerances_m), &[s, nd, na], device)?;

@@ -1,8 +1,8 @@
 //! The learned grasp detector of Li et al. 2025 (section 3.3), after GraspNet-baseline and
 //! Scale-Balanced-Grasp: the encoder ([`Encoder`]), ApproachNet (graspable logit and view
 //! scores per seed), multi-scale cylinder grouping fused by a 1-D convolution, the local
-//! attention module, OperationNet (per depth and in-plane angle: score, angle logit, width)
-//! and ToleranceNet. Weights are a safetensors file whose names are the `vb.pp` paths here.
+//! attention module, OperationNet (per depth and in-plane angle: score, angle logit, width and,
+//! with the offset head, the tcp's shift along the closing axis) and ToleranceNet. Weights are a safetensors file whose names are the `vb.pp` paths here.
 
 use std::path::Path;
 
@@ -30,6 +30,9 @@ pub struct SeedHeads {
     pub angle_logits: Tensor,
     /// Widths `[S, D, A]`, metres.
     pub widths_m: Tensor,
+    /// Shifts of the tcp along each cell's closing direction `[S, D, A]`, metres (zeros
+    /// without the offset head).
+    pub offsets_m: Tensor,
     /// Tolerances `[S, D, A]`, metres.
     pub tolerances_m: Tensor,
 }
@@ -73,7 +76,7 @@ impl GraspModel {
             // matmul over their concatenated features.
             scale_fusion: linear(scales * w, w, vb.pp("scale_fusion"))?,
             local_attention: if cfg.ablation { None } else { Some(LocalAttention::new(w, vb.pp("local_attention"))?) },
-            operation: SharedMlp::new(&[w, w, 3 * cells], false, vb.pp("operation"))?,
+            operation: SharedMlp::new(&[w, w, cfg.operation_outputs() * cells], false, vb.pp("operation"))?,
             tolerance: SharedMlp::new(&[w, w, cells], false, vb.pp("tolerance"))?,
             device: vb.device().clone(),
         })
@@ -162,8 +165,14 @@ impl GraspModel {
             fused = attention.forward(&fused, &index_tensor(&neighbours, &self.device)?, &(offsets * COORD_SCALE)?)?;
         }
         let (nd, na) = (cfg.depths_m.len(), cfg.angles);
-        let op = self.operation.forward(&fused)?.reshape((s, nd, 3, na))?;
+        let op = self.operation.forward(&fused)?.reshape((s, nd, cfg.operation_outputs(), na))?;
+        let offsets_m = if cfg.offset_head {
+            (op.narrow(2, 3, 1)?.squeeze(2)? / WIDTH_SCALE)?
+        } else {
+            Tensor::zeros((s, nd, na), DType::F32, &self.device)?
+        };
         Ok(SeedHeads {
+            offsets_m,
             graspable_logit: Tensor::zeros(s, DType::F32, &self.device)?,
             view_scores: Tensor::zeros((s, cfg.views), DType::F32, &self.device)?,
             scores: op.narrow(2, 0, 1)?.squeeze(2)?,

@@ -58,7 +58,16 @@ fn synthetic_view() -> TrainView {
                     let closing = closing_direction(approach, k, 12);
                     // Across the 4 cm side (closing along y) holds best.
                     let score = closing.y.abs().powi(4);
-                    TableGrasp { view: 0, approach, closing, depth: 1, score, width_m: 0.04, tolerance_m: 0.01 * score }
+                    TableGrasp {
+                        view: 0,
+                        approach,
+                        closing,
+                        depth: 1,
+                        score,
+                        width_m: 0.04,
+                        offset_m: 0.004 * closing.x,
+                        tolerance_m: 0.01 * score,
+                    }
                 })
                 .filter(|g| g.score > 0.05)
                 .collect()
@@ -98,9 +107,23 @@ fn tiny_model_outputs_have_the_documented_shapes() {
     let (s, d, a) = (cfg.seeds, cfg.depths_m.len(), cfg.angles);
     assert_eq!(heads.graspable_logit.dims(), &[s]);
     assert_eq!(heads.view_scores.dims(), &[s, cfg.views]);
-    for t in [&heads.scores, &heads.angle_logits, &heads.widths_m, &heads.tolerances_m] {
+    for t in [&heads.scores, &heads.angle_logits, &heads.widths_m, &heads.offsets_m, &heads.tolerances_m] {
         assert_eq!(t.dims(), &[s, d, a]);
     }
+    // Without the offset head (the first models' layout) OperationNet has a quarter fewer
+    // outputs and the offsets are zero.
+    assert!(cfg.offset_head);
+    let plain = GraspNetConfig { offset_head: false, ..cfg.clone() };
+    let (no_offset, no_offset_vars) = GraspModel::fresh(&plain, 1).unwrap();
+    let (_, with_offset_vars) = GraspModel::fresh(&cfg, 1).unwrap();
+    assert_eq!(
+        GraspModel::parameter_count(&with_offset_vars) - GraspModel::parameter_count(&no_offset_vars),
+        (cfg.width + 1) * d * a
+    );
+    let enc = no_offset.encode(&sample.points).unwrap();
+    let heads = no_offset.forward_seeds(&sample.points, &enc, &sample.seeds, None).unwrap();
+    assert_eq!(heads.offsets_m.dims(), &[s, d, a]);
+    assert_eq!(heads.offsets_m.abs().unwrap().max_all().unwrap().to_scalar::<f32>().unwrap(), 0.0);
     // The ablation has no local attention and one cylinder, so fewer parameters.
     let (_, full) = GraspModel::fresh(&cfg, 1).unwrap();
     let (_, ablated) = GraspModel::fresh(&GraspNetConfig { ablation: true, ..cfg }, 1).unwrap();

@@ -5,7 +5,15 @@
 //! target; at the best view each (depth, angle) cell holds its score, width and tolerance.
 //!
 //! Scores: `(1.3 - mu) / 1.1`, 1.0 at mu = 0.2 down to 0.09 at mu = 1.2, 0 for no label
-//! grasp. Tolerance (ToleranceNet's target, the paper's T_ij): how far the grasp point can move
+//! grasp. The view scores, the graspable flag, the angle classes, widths, offsets and
+//! tolerances count only the grasps that clear the scene (the collision labels); the score of
+//! each cell counts every label grasp of it ([`SeedTargets::closure_scores`]), because the
+//! detector's grasps face a collision check of their own at test time: a cell that holds but
+//! collides here is a good grasp wherever the check passes it. (Scoring the free grasps only
+//! taught the model that deep grasps, which collide more often, are worse, when among the
+//! grasps that pass the check they are the better ones: measured on the first collision-label
+//! model, predicted scores fell with depth, 0.21 to 0.10, while graded quality rose, 0.39 to
+//! 0.77, and the scores' correlation with the graded quality was 0.05.) Tolerance (ToleranceNet's target, the paper's T_ij): how far the grasp point can move
 //! over the label points with the same cell still holding at that coefficient or better,
 //! metres, up to [`MAX_TOLERANCE_M`].
 
@@ -37,6 +45,8 @@ pub struct TableGrasp {
     pub score: f32,
     /// Width, metres.
     pub width_m: f32,
+    /// The tcp's shift along `closing` that centres it between the contacts, metres.
+    pub offset_m: f32,
     /// Tolerance, metres.
     pub tolerance_m: f32,
 }
@@ -96,6 +106,7 @@ impl GraspTable {
                 depth: g.depth,
                 score: friction_score(labels.friction(g)),
                 width_m: g.width_m,
+                offset_m: g.offset_m,
                 tolerance_m,
             });
         }
@@ -125,12 +136,18 @@ pub struct SeedTargets {
     pub view_scores: Vec<f32>,
     /// The best view.
     pub best_view: usize,
-    /// At the best view, per `[depth][angle]`: score, width and tolerance (0 where none).
+    /// At the best view, per `[depth][angle]`: the best free grasp's score, width, offset
+    /// along the model's closing direction of the cell, and tolerance (0 where none).
     pub scores: Vec<f32>,
     /// See `scores`.
     pub widths_m: Vec<f32>,
     /// See `scores`.
+    pub offsets_m: Vec<f32>,
+    /// See `scores`.
     pub tolerances_m: Vec<f32>,
+    /// At the best view, per `[depth][angle]`: the best score of the cell's label grasps,
+    /// free or not (the score head's target; see the module's doc).
+    pub closure_scores: Vec<f32>,
 }
 
 impl SeedTargets {
@@ -142,7 +159,9 @@ impl SeedTargets {
             best_view: 0,
             scores: vec![0.0; depths * angles],
             widths_m: vec![0.0; depths * angles],
+            offsets_m: vec![0.0; depths * angles],
             tolerances_m: vec![0.0; depths * angles],
+            closure_scores: vec![0.0; depths * angles],
         }
     }
 }
@@ -161,13 +180,23 @@ pub fn nearest_view(views: &[Vec3], dir: Vec3) -> usize {
 
 /// The in-plane angle index of `closing` about the model view `view` (of `angles` in [0, pi)).
 pub fn angle_index(view: Vec3, closing: Vec3, angles: usize) -> usize {
+    angle_and_sign(view, closing, angles).0
+}
+
+/// [`angle_index`] and whether `closing` points along that angle's closing direction (+1) or
+/// against it (-1: the fingers swapped), which flips a shift along the closing axis.
+pub fn angle_and_sign(view: Vec3, closing: Vec3, angles: usize) -> (usize, f32) {
     let (e1, e2) = view.any_orthonormal_pair();
     let mut t = closing.dot(e2).atan2(closing.dot(e1));
+    let mut sign = 1.0;
     if t < 0.0 {
         t += std::f32::consts::PI;
+        sign = -1.0;
     }
     let step = std::f32::consts::PI / angles as f32;
-    ((t / step).round() as usize) % angles
+    let k = (t / step).round() as usize;
+    // Rounding up to pi is angle 0 with the direction reversed.
+    if k == angles { (0, -sign) } else { (k, sign) }
 }
 
 /// For each of the table's views, the nearest model view once turned by `world_from_object`.
@@ -192,21 +221,21 @@ pub fn seed_targets(
     free: &mut dyn FnMut(&TableGrasp) -> bool,
 ) -> SeedTargets {
     let mut t = SeedTargets::none(views.len(), depths, angles);
-    // Each grasp's model view and cell, best score first.
-    let mut placed: Vec<(usize, usize, &TableGrasp)> = table.grasps[point]
+    // Each grasp's model view, cell and closing sign, best score first.
+    let mut placed: Vec<(usize, usize, f32, &TableGrasp)> = table.grasps[point]
         .iter()
         .filter(|g| (g.depth as usize) < depths)
         .map(|g| {
             let v = map[g.view as usize];
-            let cell = g.depth as usize * angles + angle_index(views[v], world_from_object * g.closing, angles);
-            (v, cell, g)
+            let (angle, sign) = angle_and_sign(views[v], world_from_object * g.closing, angles);
+            (v, g.depth as usize * angles + angle, sign, g)
         })
         .collect();
-    placed.sort_by(|a, b| b.2.score.total_cmp(&a.2.score));
+    placed.sort_by(|a, b| b.3.score.total_cmp(&a.3.score));
     let mut known: Vec<Option<bool>> = vec![None; placed.len()];
     let mut is_free = |k: usize, g: &TableGrasp| *known[k].get_or_insert_with(|| free(g));
     let mut view_done = vec![false; views.len()];
-    for (k, &(v, _, g)) in placed.iter().enumerate() {
+    for (k, &(v, _, _, g)) in placed.iter().enumerate() {
         if !view_done[v] && is_free(k, g) {
             view_done[v] = true;
             t.view_scores[v] = g.score;
@@ -220,11 +249,19 @@ pub fn seed_targets(
     t.graspable = true;
     t.best_view = best_view;
     let mut cell_done = vec![false; depths * angles];
-    for (k, &(v, cell, g)) in placed.iter().enumerate() {
-        if v == best_view && !cell_done[cell] && is_free(k, g) {
+    for (k, &(v, cell, sign, g)) in placed.iter().enumerate() {
+        if v != best_view {
+            continue;
+        }
+        // Best first: the first grasp of a cell is its best, free or not.
+        if t.closure_scores[cell] == 0.0 {
+            t.closure_scores[cell] = g.score;
+        }
+        if !cell_done[cell] && is_free(k, g) {
             cell_done[cell] = true;
             t.scores[cell] = g.score;
             t.widths_m[cell] = g.width_m;
+            t.offsets_m[cell] = sign * g.offset_m;
             t.tolerances_m[cell] = g.tolerance_m;
         }
     }
@@ -243,11 +280,50 @@ mod tests {
             assert_eq!(nearest_view(&views, a), v);
             for k in 0..12 {
                 assert_eq!(angle_index(a, closing_direction(a, k, 12), 12), k);
-                // The fingers swapped: the same grasp.
+                // The fingers swapped: the same grasp, the closing direction reversed.
                 assert_eq!(angle_index(a, -closing_direction(a, k, 12), 12), k);
+                assert_eq!(angle_and_sign(a, closing_direction(a, k, 12), 12), (k, 1.0));
+                assert_eq!(angle_and_sign(a, -closing_direction(a, k, 12), 12), (k, -1.0));
             }
         }
         assert!((friction_score(0.2) - 1.0).abs() < 1e-6);
         assert!(friction_score(1.2) > 0.0 && friction_score(1.2) < 0.1);
+    }
+
+    /// One point, one view straight down, two label grasps: the better one (mu 0.2, depth 3)
+    /// collides, the other (depth 1) is free and centred 8 mm along its closing direction,
+    /// which is the reverse of the model's direction for its angle.
+    #[test]
+    fn colliding_grasps_count_for_the_scores_alone_and_offsets_follow_the_closing_sign() {
+        let down = -Vec3::Z;
+        let views = [down];
+        let angles = 4;
+        let model_closing = closing_direction(down, 1, angles);
+        let grasp = |depth: u8, score: f32, closing: Vec3, offset_m: f32| TableGrasp {
+            view: 0,
+            approach: down,
+            closing,
+            depth,
+            score,
+            width_m: 0.05,
+            offset_m,
+            tolerance_m: 0.01,
+        };
+        let deep = grasp(3, 1.0, model_closing, 0.0);
+        let shallow = grasp(1, 0.5, -model_closing, 0.008);
+        let table = GraspTable { points: vec![Vec3::ZERO], views: vec![down], grasps: vec![vec![deep, shallow]] };
+        let mut free = |g: &TableGrasp| g.depth != 3;
+        let t = seed_targets(&table, 0, Quat::IDENTITY, &views, &[0], angles, 4, &mut free);
+        assert!(t.graspable);
+        assert_eq!(t.view_scores, vec![0.5]);
+        let (deep_cell, shallow_cell) = (3 * angles + 1, angles + 1);
+        for cell in 0..4 * angles {
+            let (score, closure, offset) = (t.scores[cell], t.closure_scores[cell], t.offsets_m[cell]);
+            match cell {
+                c if c == deep_cell => assert_eq!((score, closure, offset), (0.0, 1.0, 0.0)),
+                c if c == shallow_cell => assert_eq!((score, closure, offset), (0.5, 0.5, -0.008)),
+                _ => assert_eq!((score, closure, offset), (0.0, 0.0, 0.0)),
+            }
+        }
     }
 }

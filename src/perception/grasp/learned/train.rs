@@ -91,7 +91,7 @@ pub fn sample_loss(
         segmentation_loss(&encoded.foreground_logit, &encoded.centre_offset_m, &sample.foreground, &sample.offsets_m)?;
     let views: Vec<usize> = sample.targets.iter().map(|t| t.best_view).collect();
     let heads = model.forward_seeds(&sample.points, &encoded, &sample.seeds, Some(&views))?;
-    let (grasp, [approach, rotation, tolerance]) = grasp_loss(&heads, &sample.targets, w)?;
+    let (grasp, [approach, rotation, tolerance]) = grasp_loss(&heads, &sample.targets, w, model.cfg.offset_head)?;
     let total = ((seg.clone() * w.segmentation)? + grasp)?;
     let terms = LossTerms {
         total: total.to_scalar::<f32>()?,
