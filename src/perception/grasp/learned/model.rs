@@ -2,7 +2,8 @@
 //! Scale-Balanced-Grasp: the encoder ([`Encoder`]), ApproachNet (graspable logit and view
 //! scores per seed), multi-scale cylinder grouping fused by a 1-D convolution, the local
 //! attention module, OperationNet (per depth and in-plane angle: score, angle logit, width and,
-//! with the offset head, the tcp's shift along the closing axis) and ToleranceNet. Weights are a safetensors file whose names are the `vb.pp` paths here.
+//! with the offset head, the tcp's shift along the closing axis) and ToleranceNet. Weights are
+//! a safetensors file whose names are the `vb.pp` paths here.
 
 use std::path::Path;
 

@@ -2,7 +2,8 @@
 //! builds them: a seed takes the label grasps of the nearest label point of its object; their
 //! approaches, turned by the object's pose, go to the nearest model view, their closing
 //! directions to the nearest in-plane angle of that view. Per view the best score is the view
-//! target; at the best view each (depth, angle) cell holds its score, width and tolerance.
+//! target; at the best view each (depth, angle) cell holds its score, width, offset and
+//! tolerance.
 //!
 //! Scores: `(1.3 - mu) / 1.1`, 1.0 at mu = 0.2 down to 0.09 at mu = 1.2, 0 for no label
 //! grasp. The view scores, the graspable flag, the angle classes, widths, offsets and
@@ -13,9 +14,11 @@
 //! taught the model that deep grasps, which collide more often, are worse, when among the
 //! grasps that pass the check they are the better ones: measured on the first collision-label
 //! model, predicted scores fell with depth, 0.21 to 0.10, while graded quality rose, 0.39 to
-//! 0.77, and the scores' correlation with the graded quality was 0.05.) Tolerance (ToleranceNet's target, the paper's T_ij): how far the grasp point can move
-//! over the label points with the same cell still holding at that coefficient or better,
-//! metres, up to [`MAX_TOLERANCE_M`].
+//! 0.77, and the scores' correlation with the graded quality was 0.05.)
+//!
+//! Tolerance (ToleranceNet's target, the paper's T_ij): how far the grasp point can move over
+//! the label points with the same cell still holding at that coefficient or better, metres, up
+//! to [`MAX_TOLERANCE_M`].
 
 use crate::math::{Quat, Vec3};
 use crate::perception::grasp::labels::{ObjectLabels, closing_direction};
