@@ -125,9 +125,9 @@ fn model_card(
            `learned/collision_targets.rs`); the scores count every label grasp of a cell (the\n\
            detector's grasps are checked for collisions at test time).\n\
          - Training: {} of {} steps, {} views a step, Adam at {} (cosine to a tenth), seed {};\n\
-           {:.0} s of training on this machine.\n\
-         - Made by: `graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}`\n\
-           (labels: `graspbench dataset grasp` or the first `eval grasp`, cached in `data/labels`).\n\
+           {:.0} s of training on this machine{}.\n\
+         - Made by{}\n\
+         - Labels: `graspbench dataset grasp` or the first `eval grasp`, cached in `data/labels`.\n\
          - Evaluate: `graspbench eval grasp --grasps learned --model {} --split seen|similar|novel`.\n",
         if cfg.ablation { " (ablation: no local attention, one cylinder)" } else { "" },
         parameters,
@@ -150,13 +150,91 @@ fn model_card(
         settings.lr,
         settings.seed,
         state.wall_s,
-        args.scenes,
-        args.views,
-        settings.steps,
-        settings.batch,
-        settings.lr,
-        settings.seed,
-        if cfg.ablation { " --ablation" } else { "" },
+        if state.runs.len() > 1 {
+            format!(", in {} runs into one work folder", state.runs.len())
+        } else {
+            String::new()
+        },
+        made_by(state, args),
         args.out.display(),
     )
+}
+
+/// The card's commands, one a run (a resumed training has several; the schedule restarts
+/// warm at each larger `--steps`), with what each did.
+fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &GraspTrainArgs) -> String {
+    let command = |steps: usize, batch: usize, lr: f64| {
+        format!(
+            "`graspbench train grasp --scenes {} --views {} --steps {steps} --batch {batch} --lr {lr} --seed {}{} --work W`",
+            args.scenes,
+            args.views,
+            args.seed,
+            if args.ablation { " --ablation" } else { "" },
+        )
+    };
+    let mut out = String::from(":");
+    let recorded_from = state.runs.first().map_or(state.step, |r| r.from_step);
+    if recorded_from > 0 {
+        out += &format!(
+            "\n  - steps 0-{recorded_from}: earlier runs into the same work folder, not recorded (a version \
+             that kept no run history trained them)"
+        );
+    }
+    for run in &state.runs {
+        out += &format!(
+            "\n  - steps {}-{}: {}, learning rate from {:.6}, {:.0} s on {} thread{}",
+            run.from_step,
+            run.to_step,
+            command(run.steps, run.batch, run.lr),
+            run.start_lr,
+            run.wall_s,
+            run.threads,
+            if run.threads == 1 { "" } else { "s" },
+        );
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::perception::grasp::learned::train::{TrainRun, TrainState};
+    use clap::Parser;
+
+    #[test]
+    fn the_card_names_every_recorded_run_and_says_when_earlier_ones_were_not() {
+        let cli = crate::cli::Cli::parse_from(["graspbench", "train", "grasp", "--steps", "900"]);
+        let crate::cli::Command::Train(crate::cli::TrainArgs { kind: crate::cli::TrainKind::Grasp(args) }) =
+            cli.command
+        else {
+            panic!("not train grasp")
+        };
+        let run = |from_step, to_step, steps| TrainRun {
+            from_step,
+            to_step,
+            steps,
+            batch: 2,
+            lr: 1e-3,
+            start_lr: 1e-4,
+            wall_s: 10.0,
+            threads: 1,
+        };
+        let settings = TrainSettings { steps: 900, batch: 2, lr: 1e-3, seed: 7, checkpoint_every: 25 };
+        let mut state = TrainState {
+            step: 900,
+            config: GraspNetConfig::tiny(),
+            settings,
+            wall_s: 20.0,
+            runs: vec![run(0, 600, 600), run(600, 900, 900)],
+        };
+        let text = made_by(&state, &args);
+        assert!(!text.contains("not recorded"), "{text}");
+        assert!(text.contains("steps 0-600: `graspbench train grasp --scenes 80 --views 4 --steps 600"), "{text}");
+        assert!(text.contains("steps 600-900: `graspbench train grasp --scenes 80 --views 4 --steps 900"), "{text}");
+        // A state resumed from an older version's checkpoint: the first 600 steps are unknown.
+        state.runs.remove(0);
+        let text = made_by(&state, &args);
+        assert!(text.contains("steps 0-600: earlier runs"), "{text}");
+        assert!(text.contains("steps 600-900"), "{text}");
+    }
 }

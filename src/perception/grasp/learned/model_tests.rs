@@ -186,13 +186,20 @@ fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
     let views = vec![synthetic_view()];
     let settings = TrainSettings { steps: 6, batch: 1, lr: 1e-3, seed: 8, checkpoint_every: 3 };
     let whole = tempfile::tempdir().unwrap();
-    let (_, a, _) = train(&cfg, &settings, &views, whole.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    let (_, a, state) = train(&cfg, &settings, &views, whole.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    assert_eq!(state.runs.iter().map(|r| (r.from_step, r.to_step)).collect::<Vec<_>>(), [(0, 6)]);
     let split = tempfile::tempdir().unwrap();
     let first = RunBudget { steps: Some(3), ..Default::default() };
     let (_, _, state) = train(&cfg, &settings, &views, split.path(), first, &mut |_, _| {}).unwrap();
     assert_eq!(state.step, 3);
     let (_, b, state) = train(&cfg, &settings, &views, split.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
     assert_eq!(state.step, 6);
+    // Both runs recorded, the second starting warm where the first stopped.
+    assert_eq!(state.runs.iter().map(|r| (r.from_step, r.to_step)).collect::<Vec<_>>(), [(0, 3), (3, 6)]);
+    assert_eq!(state.runs[1].start_lr, super::train::learning_rate(1e-3, 3, 6));
+    // A run with nothing left to do adds no record.
+    let (_, _, again) = train(&cfg, &settings, &views, split.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    assert_eq!(again.runs.len(), 2);
     let get = |m: &candle_nn::VarMap| {
         let data = m.data().lock().unwrap();
         let mut names: Vec<_> = data.keys().cloned().collect();

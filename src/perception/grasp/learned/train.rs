@@ -45,6 +45,32 @@ pub struct TrainState {
     pub settings: TrainSettings,
     /// Training wall time so far, seconds.
     pub wall_s: f64,
+    /// The runs that made it, oldest first (a resumed training has several; empty in the
+    /// states of versions that kept no history).
+    #[serde(default)]
+    pub runs: Vec<TrainRun>,
+}
+
+/// One run of [`train`] into a work folder.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TrainRun {
+    /// The step it started after.
+    pub from_step: usize,
+    /// The step it stopped at.
+    pub to_step: usize,
+    /// Its settings' `steps` (the length of its learning-rate schedule).
+    pub steps: usize,
+    /// Its views per step.
+    pub batch: usize,
+    /// Its peak learning rate.
+    pub lr: f64,
+    /// The learning rate of its first step (below `lr` for a resumed run: the cosine schedule
+    /// over the new `steps` restarts warm).
+    pub start_lr: f64,
+    /// Its training wall time, seconds.
+    pub wall_s: f64,
+    /// The threads of rayon's pool it ran on.
+    pub threads: usize,
 }
 
 /// The files of a training folder.
@@ -152,7 +178,8 @@ pub fn train(
     let files = WorkFiles { dir: work.to_path_buf() };
     let (model, mut varmap) = GraspModel::fresh(cfg, settings.seed)?;
     let mut adam = Adam::new(&varmap, AdamSettings { lr: settings.lr, ..Default::default() })?;
-    let mut state = TrainState { step: 0, config: cfg.clone(), settings: settings.clone(), wall_s: 0.0 };
+    let mut state =
+        TrainState { step: 0, config: cfg.clone(), settings: settings.clone(), wall_s: 0.0, runs: Vec::new() };
     if files.state().exists() {
         let text = std::fs::read_to_string(files.state())?;
         let saved: TrainState = serde_json::from_str(&text)
@@ -166,7 +193,20 @@ pub fn train(
         adam.load(&files.moments(), saved.step)?;
         state.step = saved.step;
         state.wall_s = saved.wall_s;
+        state.runs = saved.runs;
         truncate_curve(&files.losses(), saved.step)?;
+    }
+    if state.step < settings.steps {
+        state.runs.push(TrainRun {
+            from_step: state.step,
+            to_step: state.step,
+            steps: settings.steps,
+            batch: settings.batch,
+            lr: settings.lr,
+            start_lr: learning_rate(settings.lr, state.step, settings.steps),
+            wall_s: 0.0,
+            threads: rayon::current_num_threads(),
+        });
     }
     let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(files.losses())?;
     if curve.metadata()?.len() == 0 {
@@ -183,6 +223,10 @@ pub fn train(
         let terms = train_step(&model, &mut adam, views, settings, state.step)?;
         state.step += 1;
         state.wall_s = wall0 + start.elapsed().as_secs_f64();
+        if let Some(run) = state.runs.last_mut() {
+            run.to_step = state.step;
+            run.wall_s = state.wall_s - wall0;
+        }
         writeln!(
             curve,
             "{},{:.5},{:.5},{:.5},{:.5},{:.5},{:.6},{:.1}",
