@@ -274,7 +274,8 @@ pub struct GraspTrainArgs {
     /// Camera views per scene.
     #[arg(long, default_value_t = 4)]
     pub views: usize,
-    /// Steps in all (a resumed run counts the earlier ones; the shipped model's 3600).
+    /// Steps in all (a resumed run counts the earlier ones; the shipped model: 3600, then
+    /// resumed with 5400, 7200 and 10800).
     #[arg(long, default_value_t = 3600)]
     pub steps: usize,
     /// Views per step.

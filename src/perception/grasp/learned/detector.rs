@@ -2,7 +2,10 @@
 //! input, encoded and segmented; seeds balanced over the predicted objects; per seed the best
 //! views ([`VIEWS_PER_SEED`]), and at each of them per depth the best in-plane angle with its
 //! score, width and (with the offset head) the tcp's shift along the closing axis: scored
-//! 6-DoF grasps.
+//! 6-DoF grasps. A grasp's score is GraspNet's: the predicted score times the predicted
+//! tolerance over its largest value (the grasp affinity fields at inference, as
+//! GraspNet-baseline's decoder ranks), so that of two grasps the model scores alike the one
+//! that survives a larger error of position ranks first.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -15,6 +18,7 @@ use super::data::{Workspace, draw_indices};
 use super::model::{GraspModel, centre_cloud};
 use super::point_ops::argmax_first;
 use super::seeds::{balanced_seeds, cluster_by_centre};
+use super::targets::MAX_TOLERANCE_M;
 use crate::math::Vec3;
 use crate::perception::grasp::Grasp;
 use crate::perception::grasp::labels::closing_direction;
@@ -42,6 +46,9 @@ pub struct LearnedDetector {
     /// Approach views each seed is grouped and scored at, best first (default:
     /// [`VIEWS_PER_SEED`]).
     pub views_per_seed: usize,
+    /// Whether scores are weighted by the predicted tolerance (default: true; false ranks by
+    /// OperationNet's score alone).
+    pub tolerance_weighted: bool,
 }
 
 /// Views each seed proposes grasps at, best first. GraspNet takes the best view only; the
@@ -81,7 +88,14 @@ impl LearnedDetector {
         cfg.validate().map_err(|e| anyhow::anyhow!("{}: {e}", config.display()))?;
         let (model, varmap) =
             GraspModel::load(&cfg, &weights).with_context(|| format!("loading the weights {}", weights.display()))?;
-        Ok(Self { model, varmap, workspace: Workspace::default(), tcp_to_fingertip_m, views_per_seed: VIEWS_PER_SEED })
+        Ok(Self {
+            model,
+            varmap,
+            workspace: Workspace::default(),
+            tcp_to_fingertip_m,
+            views_per_seed: VIEWS_PER_SEED,
+            tolerance_weighted: true,
+        })
     }
 
     /// Grasps on the cloud (world frame).
@@ -132,13 +146,19 @@ impl LearnedDetector {
             let logits = heads.angle_logits.to_vec3::<f32>()?;
             let widths = heads.widths_m.to_vec3::<f32>()?;
             let offsets = heads.offsets_m.to_vec3::<f32>()?;
+            let tolerances = heads.tolerances_m.to_vec3::<f32>()?;
             for (s, &seed) in seeds.iter().enumerate() {
                 let approach = self.model.views[views[s]];
                 let p = points[seed as usize] + mean;
                 for (d, &depth_m) in cfg.depths_m.iter().enumerate() {
                     // The angle of the largest classification logit (ties: the lower index).
                     let a = argmax_first(&logits[s][d]);
-                    let score = scores[s][d][a].clamp(0.0, 1.0) * graspable[s];
+                    let affinity = if self.tolerance_weighted {
+                        (tolerances[s][d][a] / MAX_TOLERANCE_M).clamp(0.0, 1.0)
+                    } else {
+                        1.0
+                    };
+                    let score = scores[s][d][a].clamp(0.0, 1.0) * affinity * graspable[s];
                     if score < MIN_SCORE {
                         continue;
                     }
@@ -162,5 +182,57 @@ impl LearnedDetector {
         let ms = start.elapsed().as_secs_f64() * 1e3;
         let (grasps, seed_points) = out.into_iter().unzip();
         Ok(Detection { grasps, seed_points, ms })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Stream, trial_rng};
+
+    /// A 6 cm cube's top and sides on a table patch, in the workspace.
+    fn cube_on_table() -> PointCloud {
+        let mut points = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                let (u, v) = (i as f32 / 39.0 - 0.5, j as f32 / 39.0 - 0.5);
+                points.push(Vec3::new(0.3 * u, 0.3 * v, 0.0));
+                points.push(Vec3::new(0.06 * u, 0.06 * v, 0.06));
+                points.push(Vec3::new(0.03, 0.06 * u, 0.06 * (v + 0.5)));
+            }
+        }
+        let pixels = (0..points.len() as u32).collect();
+        PointCloud { points, pixels, colors: Vec::new(), normals: Vec::new() }
+    }
+
+    #[test]
+    fn tolerance_weighting_scales_each_grasp_by_its_affinity_and_keeps_the_poses() {
+        let cfg = GraspNetConfig::tiny();
+        let (model, varmap) = GraspModel::fresh(&cfg, 5).unwrap();
+        let mut detector = LearnedDetector {
+            model,
+            varmap,
+            workspace: Workspace::default(),
+            tcp_to_fingertip_m: 0.02,
+            views_per_seed: 1,
+            tolerance_weighted: false,
+        };
+        let cloud = cube_on_table();
+        let detect = |d: &LearnedDetector| d.detect(&cloud, &mut trial_rng(3, 0, Stream::Perception)).unwrap().grasps;
+        let plain = detect(&detector);
+        detector.tolerance_weighted = true;
+        let weighted = detect(&detector);
+        assert!(!weighted.is_empty());
+        // Every weighted grasp is an unweighted one with its score times a factor in [0, 1];
+        // an untrained model's tolerances are not all the largest, so some grasp scores lower
+        // or, at a factor near 0, is dropped.
+        let mut lowered = 0;
+        for w in &weighted {
+            let p = plain.iter().find(|p| p.center_m == w.center_m && p.approach == w.approach).expect("same pose");
+            assert!(w.score <= p.score + 1e-6, "{} > {}", w.score, p.score);
+            lowered += usize::from(w.score < p.score - 1e-6);
+        }
+        assert!(lowered > 0 || weighted.len() < plain.len(), "weighting changed nothing");
+        assert!(weighted.windows(2).all(|g| g[0].score >= g[1].score), "best first");
     }
 }
