@@ -275,7 +275,7 @@ pub struct GraspTrainArgs {
     #[arg(long, default_value_t = 4)]
     pub views: usize,
     /// Steps in all (a resumed run counts the earlier ones; the shipped model: 3600, then
-    /// resumed with 5400, 7200 and 10800).
+    /// resumed with 5400, 7200, 10800 and 14400).
     #[arg(long, default_value_t = 3600)]
     pub steps: usize,
     /// Views per step.
