@@ -182,7 +182,7 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
     }
     for run in &state.runs {
         out += &format!(
-            "\n  - steps {}-{}: {}, learning rate from {:.6}, {:.0} s on {} thread{}",
+            "\n  - steps {}-{}: {}, learning rate from {:.6}, {:.0} s on {} thread{}{}",
             run.from_step,
             run.to_step,
             command(run.steps, run.batch, run.lr),
@@ -190,6 +190,11 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
             run.wall_s,
             run.threads,
             if run.threads == 1 { "" } else { "s" },
+            if run.targets_cached > 0 {
+                format!(" ({} label points' targets read from the work folder's cache)", run.targets_cached)
+            } else {
+                String::new()
+            },
         );
     }
     out
@@ -218,6 +223,7 @@ mod tests {
             start_lr: 1e-4,
             wall_s: 10.0,
             threads: 1,
+            targets_cached: 0,
         };
         let settings = TrainSettings { steps: 900, batch: 2, lr: 1e-3, seed: 7, checkpoint_every: 25 };
         let mut state = TrainState {

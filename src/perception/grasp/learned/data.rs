@@ -83,6 +83,22 @@ impl ViewObject {
         Self { world_from_object, table, scene, targets }
     }
 
+    /// The label points whose targets are computed, with them.
+    pub fn computed(&self) -> impl Iterator<Item = (usize, &SeedTargets)> {
+        self.targets.iter().enumerate().filter_map(|(p, t)| t.get().map(|t| (p, t)))
+    }
+
+    /// How many label points have their targets computed.
+    pub fn computed_count(&self) -> usize {
+        self.targets.iter().filter(|t| t.get().is_some()).count()
+    }
+
+    /// Sets the targets of label point `point` (computed by an earlier run: see
+    /// [`super::target_cache`]); false when they were already there.
+    pub fn set_computed(&self, point: usize, targets: SeedTargets) -> bool {
+        self.targets[point].set(targets).is_ok()
+    }
+
     /// The targets of a seed at `seed_world` on this object, for the model's `views` (whose
     /// label views map through `map`), `angles` and `depths` (one model per training run: the
     /// memo does not key on them).

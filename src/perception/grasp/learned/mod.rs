@@ -14,6 +14,7 @@ pub mod loss;
 pub mod model;
 pub mod point_ops;
 pub mod seeds;
+pub mod target_cache;
 pub mod targets;
 pub mod train;
 

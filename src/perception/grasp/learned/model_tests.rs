@@ -192,8 +192,12 @@ fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
     let first = RunBudget { steps: Some(3), ..Default::default() };
     let (_, _, state) = train(&cfg, &settings, &views, split.path(), first, &mut |_, _| {}).unwrap();
     assert_eq!(state.step, 3);
-    let (_, b, state) = train(&cfg, &settings, &views, split.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    // A new process: the views rebuilt, their targets read from the work folder's cache.
+    let rebuilt = vec![synthetic_view()];
+    let (_, b, state) = train(&cfg, &settings, &rebuilt, split.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
     assert_eq!(state.step, 6);
+    assert_eq!(state.runs[0].targets_cached, 0);
+    assert!(state.runs[1].targets_cached > 0, "the second run read the first's targets");
     // Both runs recorded, the second starting warm where the first stopped.
     assert_eq!(state.runs.iter().map(|r| (r.from_step, r.to_step)).collect::<Vec<_>>(), [(0, 3), (3, 6)]);
     assert_eq!(state.runs[1].start_lr, super::train::learning_rate(1e-3, 3, 6));
@@ -207,4 +211,35 @@ fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
         names.iter().map(|n| data[n].as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect::<Vec<_>>()
     };
     assert_eq!(get(&a), get(&b));
+}
+
+#[test]
+fn cached_targets_read_back_equal_and_a_cache_for_other_targets_is_ignored() {
+    use super::target_cache::{CacheError, CacheKey, load, save};
+    let cfg = tiny();
+    let (model, _) = GraspModel::fresh(&cfg, 1).unwrap();
+    let view = synthetic_view();
+    // Fill some targets the way training does.
+    for k in 0..3 {
+        make_sample(&view, &cfg, &model.views, &mut trial_rng(4, k, Stream::Dataset));
+    }
+    let filled: Vec<(usize, super::targets::SeedTargets)> =
+        view.objects[0].computed().map(|(p, t)| (p, t.clone())).collect();
+    assert!(!filled.is_empty());
+    let views = vec![view];
+    let key = CacheKey::of(&views, 4, (cfg.views, cfg.angles, cfg.depths_m.len()), cfg.offset_head);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("targets.bin");
+    assert_eq!(save(&path, &key, &views).unwrap(), filled.len());
+    let fresh = vec![synthetic_view()];
+    assert_eq!(load(&path, &key, &fresh).unwrap(), filled.len());
+    let read: Vec<(usize, super::targets::SeedTargets)> =
+        fresh[0].objects[0].computed().map(|(p, t)| (p, t.clone())).collect();
+    assert_eq!(read, filled);
+    // Another seed's scenes, or a model of other views: not these targets.
+    let other = CacheKey { seed: 5, ..key.clone() };
+    assert!(matches!(load(&path, &other, &[synthetic_view()]), Err(CacheError::OtherKey(_))));
+    let other = CacheKey { views: key.views + 1, ..key };
+    assert!(matches!(load(&path, &other, &[synthetic_view()]), Err(CacheError::OtherKey(_))));
+    assert!(matches!(load(&dir.path().join("none.bin"), &other, &fresh), Err(CacheError::Missing)));
 }

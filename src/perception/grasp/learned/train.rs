@@ -17,6 +17,7 @@ use super::config::GraspNetConfig;
 use super::data::{TrainView, make_sample};
 use super::loss::{LossTerms, LossWeights, grasp_loss, segmentation_loss, zero};
 use super::model::GraspModel;
+use super::target_cache::{self, CacheError, CacheKey};
 use crate::rng::{Stream, trial_rng};
 
 /// How to train.
@@ -71,6 +72,10 @@ pub struct TrainRun {
     pub wall_s: f64,
     /// The threads of rayon's pool it ran on.
     pub threads: usize,
+    /// Label points whose targets it read from the work folder's cache instead of computing
+    /// them (0 in older states).
+    #[serde(default)]
+    pub targets_cached: usize,
 }
 
 /// The files of a training folder.
@@ -96,6 +101,19 @@ impl WorkFiles {
     pub fn losses(&self) -> PathBuf {
         self.dir.join("loss.csv")
     }
+    /// The training targets computed so far ([`super::target_cache`]).
+    pub fn targets(&self) -> PathBuf {
+        self.dir.join("targets.bin")
+    }
+}
+
+/// A checkpoint rewrites the target cache when this many more targets (as a fraction of
+/// those saved) have been computed since it was last written.
+const CACHE_GROWTH: f64 = 0.05;
+
+/// Targets computed in all.
+fn computed_targets(views: &[TrainView]) -> usize {
+    target_cache::scenes(views).iter().flat_map(|s| s.iter()).map(|o| o.computed_count()).sum()
 }
 
 /// The learning rate at `step` of `steps`: cosine from `lr` to `lr / 10`.
@@ -196,6 +214,14 @@ pub fn train(
         state.runs = saved.runs;
         truncate_curve(&files.losses(), saved.step)?;
     }
+    // The targets an earlier run computed (a file for other targets is rewritten).
+    let key = CacheKey::of(views, settings.seed, (cfg.views, cfg.angles, cfg.depths_m.len()), cfg.offset_head);
+    let cached = match target_cache::load(&files.targets(), &key, views) {
+        Ok(n) => n,
+        Err(CacheError::Missing | CacheError::OtherKey(_)) => 0,
+        Err(e) => return Err(e.into()),
+    };
+    let mut saved_targets = cached;
     if state.step < settings.steps {
         state.runs.push(TrainRun {
             from_step: state.step,
@@ -206,6 +232,7 @@ pub fn train(
             start_lr: learning_rate(settings.lr, state.step, settings.steps),
             wall_s: 0.0,
             threads: rayon::current_num_threads(),
+            targets_cached: cached,
         });
     }
     let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(files.losses())?;
@@ -242,9 +269,18 @@ pub fn train(
         progress(state.step, &terms);
         if state.step.is_multiple_of(settings.checkpoint_every.max(1)) || state.step == settings.steps {
             checkpoint(&files, &varmap, &adam, &state)?;
+            let computed = computed_targets(views);
+            if computed as f64 > saved_targets as f64 * (1.0 + CACHE_GROWTH) {
+                saved_targets = target_cache::save(&files.targets(), &key, views)
+                    .with_context(|| format!("writing {}", files.targets().display()))?;
+            }
         }
     }
     checkpoint(&files, &varmap, &adam, &state)?;
+    if computed_targets(views) > saved_targets {
+        target_cache::save(&files.targets(), &key, views)
+            .with_context(|| format!("writing {}", files.targets().display()))?;
+    }
     Ok((model, varmap, state))
 }
 
