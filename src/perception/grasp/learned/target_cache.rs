@@ -110,7 +110,7 @@ pub enum CacheError {
     #[error("{0}: made for other targets (ignored; it is rewritten)")]
     OtherKey(String),
     /// Unreadable.
-    #[error("{path}: {message}")]
+    #[error("{path}: {message} (a damaged target cache: delete it and the run computes the targets again)")]
     Corrupt {
         /// The file.
         path: String,

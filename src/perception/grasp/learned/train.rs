@@ -1,6 +1,7 @@
 //! Training the learned detector: seeded steps over the training views (each step draws its
-//! views and points from the seed and the step number alone), Adam, a loss curve in CSV, and a
-//! checkpoint (weights, Adam's moments, the step) that a later run resumes from exactly.
+//! views and points from the seed and the step number alone), Adam, a loss curve in CSV, a
+//! checkpoint (weights, Adam's moments, the step) that a later run resumes from exactly, and
+//! the cache of the training targets computed so far ([`super::target_cache`]).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
