@@ -88,15 +88,10 @@ impl ViewObject {
         self.targets.iter().enumerate().filter_map(|(p, t)| t.get().map(|t| (p, t)))
     }
 
-    /// How many label points have their targets computed.
-    pub fn computed_count(&self) -> usize {
-        self.targets.iter().filter(|t| t.get().is_some()).count()
-    }
-
     /// Sets the targets of label point `point` (computed by an earlier run: see
-    /// [`super::target_cache`]); false when they were already there.
-    pub fn set_computed(&self, point: usize, targets: SeedTargets) -> bool {
-        self.targets[point].set(targets).is_ok()
+    /// [`super::target_cache`]); targets already there are kept.
+    pub fn set_computed(&self, point: usize, targets: SeedTargets) {
+        let _ = self.targets[point].set(targets);
     }
 
     /// The targets of a seed at `seed_world` on this object, for the model's `views` (whose

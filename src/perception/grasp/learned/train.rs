@@ -114,7 +114,7 @@ const CACHE_GROWTH: f64 = 0.05;
 
 /// Targets computed in all.
 fn computed_targets(views: &[TrainView]) -> usize {
-    target_cache::scenes(views).iter().flat_map(|s| s.iter()).map(|o| o.computed_count()).sum()
+    target_cache::scenes(views).iter().flat_map(|s| s.iter()).map(|o| o.computed().count()).sum()
 }
 
 /// The learning rate at `step` of `steps`: cosine from `lr` to `lr / 10`.
@@ -223,6 +223,10 @@ pub fn train(
         Err(e) => return Err(e.into()),
     };
     let mut saved_targets = cached;
+    let save_targets = || {
+        target_cache::save(&files.targets(), &key, views)
+            .with_context(|| format!("writing {}", files.targets().display()))
+    };
     if state.step < settings.steps {
         state.runs.push(TrainRun {
             from_step: state.step,
@@ -272,15 +276,13 @@ pub fn train(
             checkpoint(&files, &varmap, &adam, &state)?;
             let computed = computed_targets(views);
             if computed as f64 > saved_targets as f64 * (1.0 + CACHE_GROWTH) {
-                saved_targets = target_cache::save(&files.targets(), &key, views)
-                    .with_context(|| format!("writing {}", files.targets().display()))?;
+                saved_targets = save_targets()?;
             }
         }
     }
     checkpoint(&files, &varmap, &adam, &state)?;
     if computed_targets(views) > saved_targets {
-        target_cache::save(&files.targets(), &key, views)
-            .with_context(|| format!("writing {}", files.targets().display()))?;
+        save_targets()?;
     }
     Ok((model, varmap, state))
 }
