@@ -300,6 +300,11 @@ pub struct GraspTrainArgs {
     /// The paper's baseline: no local attention, one cylinder scale.
     #[arg(long)]
     pub ablation: bool,
+    /// Views as the plain Fibonacci lattice, none straight down (the runs of the models
+    /// trained before the view set was turned; a run without it resumes their checkpoints
+    /// with the view set turned).
+    #[arg(long)]
+    pub plain_views: bool,
     /// The label cache.
     #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
     pub labels: PathBuf,

@@ -6,7 +6,7 @@
 //! written as it runs and closed when it ends, also when it raised; `--rerun FILE.rrd` adds
 //! a native Rerun recording of the trials run, one entity tree per trial.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -20,9 +20,11 @@ use crate::cli::RunArgs;
 use crate::error::InputError;
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind};
-use crate::perception::grasp::learned::detector::LearnedDetector;
+use crate::perception::grasp::learned::detector::{LearnedDetector, model_files};
+use crate::perception::grounding::config::NormPreset;
+use crate::perception::grounding::grounder::{default_model_dir, weights_path as grounding_weights};
 use crate::report::jsonl::{JsonlWriter, read_records};
-use crate::report::output::{RunIdentity, write_reports};
+use crate::report::output::{RunIdentity, file_digest, write_reports};
 use crate::report::summary::table_markdown;
 use crate::report::{RunInfo, TrialRecord};
 use crate::scenario::select_trials;
@@ -97,6 +99,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         seed: harness.seed,
         grounding: args.grounding.name().into(),
         grasps: args.grasps.name().into(),
+        models: model_digests(args)?,
     };
     prepare_folder(&out, &identity)?;
     #[cfg(not(feature = "rerun"))]
@@ -229,6 +232,23 @@ fn run_observed(
         observer.finished(&record);
         record
     })
+}
+
+/// The digests of the learned models' weights the run uses (already loaded, so they exist).
+fn model_digests(args: &RunArgs) -> anyhow::Result<BTreeMap<String, String>> {
+    let mut models = BTreeMap::new();
+    let mut add = |name: &str, path: PathBuf| -> anyhow::Result<()> {
+        let digest = file_digest(&path).with_context(|| format!("reading {}", path.display()))?;
+        models.insert(name.to_string(), digest);
+        Ok(())
+    };
+    if args.grounding == Grounding::Learned {
+        add("grounding", grounding_weights(&default_model_dir(), NormPreset::Dyt))?;
+    }
+    if args.grasps == GraspSource::Learned {
+        add("grasps", model_files(&args.grasp_model).1)?;
+    }
+    Ok(models)
 }
 
 /// Creates the output folder or checks that it holds the same run.

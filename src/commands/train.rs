@@ -31,7 +31,7 @@ use crate::robot::Robot;
 /// Runs the command.
 pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
     let start = Instant::now();
-    let cfg = GraspNetConfig { ablation: args.ablation, ..GraspNetConfig::cpu() };
+    let cfg = GraspNetConfig { ablation: args.ablation, vertical_view: !args.plain_views, ..GraspNetConfig::cpu() };
     cfg.validate().map_err(|e| anyhow::anyhow!("model config: {e}"))?;
     anyhow::ensure!(args.batch > 0, "--batch must be positive");
     anyhow::ensure!(args.scenes > 0 && args.views > 0, "--scenes and --views must be positive");
@@ -117,7 +117,7 @@ fn model_card(
          The grasp model of Li et al. 2025 (section 3.3), scaled for two CPU cores; see\n\
          `src/perception/grasp/learned/`. {} parameters.\n\n\
          - Input: {} points of the workspace cloud (the paper: 20,000); set abstractions of {} and {}\n\
-           centres; width {}; {} seeds; {} views, {} angles, {} depths; local attention {}; offset head {}.\n\
+           centres; width {}; {} seeds; {} views ({}), {} angles, {} depths; local attention {}; offset head {}.\n\
          - Data: {} rendered views of {} `seen` scenes at seed {} (the evaluation scenes use another\n\
            seed), noisy depth as the camera sees it; force-closure labels from `data/labels`. The\n\
            views, the graspable flag, the angles, widths, offsets and tolerances count only the label\n\
@@ -137,6 +137,11 @@ fn model_card(
         cfg.width,
         cfg.seeds,
         cfg.views,
+        if cfg.vertical_view {
+            "the Fibonacci lattice turned to have one straight down"
+        } else {
+            "a Fibonacci lattice"
+        },
         cfg.angles,
         cfg.depths_m.len(),
         if cfg.ablation { "off" } else { "on" },
@@ -163,13 +168,14 @@ fn model_card(
 /// The card's commands, one a run (a resumed training has several; the schedule restarts
 /// warm at each larger `--steps`), with what each did.
 fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &GraspTrainArgs) -> String {
-    let command = |steps: usize, batch: usize, lr: f64| {
+    let command = |steps: usize, batch: usize, lr: f64, vertical_view: bool| {
         format!(
-            "`graspbench train grasp --scenes {} --views {} --steps {steps} --batch {batch} --lr {lr} --seed {}{} --work W`",
+            "`graspbench train grasp --scenes {} --views {} --steps {steps} --batch {batch} --lr {lr} --seed {}{}{} --work W`",
             args.scenes,
             args.views,
             args.seed,
             if args.ablation { " --ablation" } else { "" },
+            if vertical_view { "" } else { " --plain-views" },
         )
     };
     let mut out = String::from(":");
@@ -185,7 +191,7 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
             "\n  - steps {}-{}: {}, learning rate from {:.6}, {:.0} s on {} thread{}{}",
             run.from_step,
             run.to_step,
-            command(run.steps, run.batch, run.lr),
+            command(run.steps, run.batch, run.lr, run.vertical_view),
             run.start_lr,
             run.wall_s,
             run.threads,
@@ -224,6 +230,7 @@ mod tests {
             wall_s: 10.0,
             threads: 1,
             targets_cached: 0,
+            vertical_view: false,
         };
         let settings = TrainSettings { steps: 900, batch: 2, lr: 1e-3, seed: 7, checkpoint_every: 25 };
         let mut state = TrainState {
@@ -237,6 +244,11 @@ mod tests {
         assert!(!text.contains("not recorded"), "{text}");
         assert!(text.contains("steps 0-600: `graspbench train grasp --scenes 80 --views 4 --steps 600"), "{text}");
         assert!(text.contains("steps 600-900: `graspbench train grasp --scenes 80 --views 4 --steps 900"), "{text}");
+        assert!(text.contains("--seed 7 --plain-views --work W"), "{text}");
+        // A run with the turned view set needs no flag for it.
+        state.runs[1].vertical_view = true;
+        let text = made_by(&state, &args);
+        assert!(text.contains("--steps 900 --batch 2 --lr 0.001 --seed 7 --work W"), "{text}");
         // A state resumed from an older version's checkpoint: the first 600 steps are unknown.
         state.runs.remove(0);
         let text = made_by(&state, &args);

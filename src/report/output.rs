@@ -1,9 +1,12 @@
 //! The files of a finished run: `summary.json`, `report.md` (the table and every failed
 //! trial with its numbers), `success.svg`, and the run's identity in `run.json`.
 
+use std::collections::BTreeMap;
+use std::io::Read;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 
 use super::record::TrialRecord;
 use super::summary::{RunInfo, Summary, summarize, table_markdown};
@@ -20,6 +23,27 @@ pub struct RunIdentity {
     pub grounding: String,
     /// The grasp detector.
     pub grasps: String,
+    /// Per learned model the run used (`grounding`, `grasps`), the [`file_digest`] of its
+    /// weights: a folder of one model's trials is not resumed with another's. Absent for
+    /// oracle and analytic perception, and in the identities of older runs.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub models: BTreeMap<String, String>,
+}
+
+/// `sha256:` and the hex SHA-256 of a file's bytes.
+pub fn file_digest(path: &Path) -> std::io::Result<String> {
+    let mut file = std::fs::File::open(path)?;
+    let mut hasher = Sha256::new();
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = file.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        hasher.update(&buf[..n]);
+    }
+    let hex: String = hasher.finalize().iter().map(|b| format!("{b:02x}")).collect();
+    Ok(format!("sha256:{hex}"))
 }
 
 /// Summarises `records` and writes `summary.json`, `report.md` and `success.svg` into `out`.

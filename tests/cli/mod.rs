@@ -400,7 +400,7 @@ fn the_smoke_run_with_the_shipped_models_passes_the_gate_against_its_committed_b
 #[test]
 fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_baseline() {
     // 24 of the 120 trials (four a group) with the defaults: enough that the Fisher test fails
-    // a real drop (17 / 24 committed; 3 / 24 fails), in a few seconds.
+    // a real drop (20 / 24 committed; 3 / 24 fails), in a few seconds.
     let tmp = tempfile::tempdir().unwrap();
     let baseline = "results/baselines/paper-table4-24.json";
     let summary = run_into(&tmp.path().join("slice"), &["run", "scenarios/paper-table4.toml", "--trials", "24"]);
@@ -408,7 +408,7 @@ fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_b
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     let worse = summary_file_of(tmp.path(), "worse.json", 3, 24, "learned", "learned");
     let o = gate(&worse, baseline);
-    assert_eq!(o.status.code(), Some(1), "3 / 24 against 17 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
+    assert_eq!(o.status.code(), Some(1), "3 / 24 against 20 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
 }
 
 #[test]
@@ -480,6 +480,32 @@ fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one
     };
     let recs = run("b", "1");
     assert_eq!(recs.len(), 2);
+    // The folder of this model's trials is not resumed with another model's weights.
+    let other = tmp.path().join("other-model");
+    std::fs::create_dir_all(&other).unwrap();
+    GraspModel::fresh(&cfg, 2).unwrap().1.save(other.join("model.safetensors")).unwrap();
+    std::fs::write(other.join("config.json"), serde_json::to_string(&cfg).unwrap()).unwrap();
+    let b = tmp.path().join("b");
+    expect_input_error(
+        &[
+            "run",
+            "scenarios/smoke.toml",
+            "--grounding",
+            "oracle",
+            "--grasps",
+            "learned",
+            "--no-trace",
+            "--trials",
+            "2",
+            "--grasp-model",
+            other.to_str().unwrap(),
+            "--out",
+            b.to_str().unwrap(),
+        ],
+        "b/run.json",
+        "holds another run",
+    );
+    assert_eq!(records(&b), recs, "the finished trials are kept");
     assert!(recs.iter().all(|r| r.failure != Some(graspbench::judge::FailureKind::Error)), "{recs:?}");
     assert_eq!(recs, run("c", "2"));
 }

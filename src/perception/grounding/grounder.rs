@@ -78,9 +78,8 @@ pub fn default_model_dir() -> PathBuf {
 impl Grounder {
     /// Loads `DIR/grounding-PRESET.safetensors`, its `.json` and `DIR/tokenizer.json`.
     pub fn load(dir: &Path, preset: NormPreset) -> anyhow::Result<Self> {
-        let stem = format!("grounding-{}", preset.name());
-        let meta_path = dir.join(format!("{stem}.json"));
-        let weights = dir.join(format!("{stem}.safetensors"));
+        let weights = weights_path(dir, preset);
+        let meta_path = weights.with_extension("json");
         let meta: ModelFile =
             serde_json::from_str(&std::fs::read_to_string(&meta_path).with_context(|| {
                 format!("reading {} (`graspbench train grounding` writes it)", meta_path.display())
@@ -133,6 +132,11 @@ impl Grounder {
         let small = downscale_rgb(rgb, width, height).map_err(anyhow::Error::msg)?;
         self.predict_input(&small, instruction)
     }
+}
+
+/// Where a preset's weights are in a model folder: `DIR/grounding-PRESET.safetensors`.
+pub fn weights_path(dir: &Path, preset: NormPreset) -> PathBuf {
+    dir.join(format!("grounding-{}.safetensors", preset.name()))
 }
 
 static SHARED: OnceLock<Result<Arc<Grounder>, String>> = OnceLock::new();

@@ -3,6 +3,9 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::math::{Quat, Vec3};
+use crate::perception::grasp::labels::fibonacci_sphere;
+
 /// Sizes of the model; `GraspNetConfig::default()` is the 2-core preset (`cpu`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -49,6 +52,11 @@ pub struct GraspNetConfig {
     /// field have no such output: absent in a config file means false).
     #[serde(default)]
     pub offset_head: bool,
+    /// Whether the view set is turned so that its lowest view points straight down (see
+    /// [`GraspNetConfig::view_directions`]; absent in a config file means false, the plain
+    /// Fibonacci lattice of the models trained before this field).
+    #[serde(default)]
+    pub vertical_view: bool,
 }
 
 impl Default for GraspNetConfig {
@@ -81,6 +89,7 @@ impl GraspNetConfig {
             local_neighbours: 8,
             ablation: false,
             offset_head: true,
+            vertical_view: true,
         }
     }
 
@@ -106,6 +115,23 @@ impl GraspNetConfig {
     /// offset head.
     pub fn operation_outputs(&self) -> usize {
         if self.offset_head { 4 } else { 3 }
+    }
+
+    /// The model's approach views in the world frame: the Fibonacci lattice over the sphere
+    /// ([`fibonacci_sphere`]), with `vertical_view` turned by the smallest rotation that takes
+    /// its lowest view to straight down. A table-top grasp's approach is most often vertical;
+    /// the plain lattice's nearest view at 60 views is 10.5 degrees off it, and a grasp down
+    /// the side of a low object at that tilt puts one fingertip about 6 mm lower than the other
+    /// (measured, the shipped 21,600-step model: on the 3.5 cm mouse every deep pinch
+    /// collided with the table plane and the chosen ones pinched its top, 12 of 20 held).
+    pub fn view_directions(&self) -> Vec<Vec3> {
+        let views = fibonacci_sphere(self.views);
+        if !self.vertical_view {
+            return views;
+        }
+        let Some(lowest) = views.iter().copied().min_by(|a, b| a.z.total_cmp(&b.z)) else { return views };
+        let turn = Quat::from_rotation_arc(lowest, -Vec3::Z);
+        views.into_iter().map(|v| (turn * v).normalize()).collect()
     }
 
     /// The cylinder scales the model groups with (one in the ablation).
@@ -152,5 +178,38 @@ impl GraspNetConfig {
             return Err("`local_neighbours` must not exceed `seeds`".into());
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_turned_view_set_has_one_view_straight_down_and_the_lattice_s_spacing() {
+        let plain = GraspNetConfig { vertical_view: false, ..GraspNetConfig::cpu() };
+        let turned = GraspNetConfig::cpu();
+        assert_eq!(plain.view_directions(), fibonacci_sphere(60));
+        let (p, t) = (plain.view_directions(), turned.view_directions());
+        // The plain lattice's lowest view is 10.5 degrees off straight down.
+        let lowest = p.iter().map(|v| v.z).fold(f32::INFINITY, f32::min);
+        assert!((lowest.acos().to_degrees() - 169.5).abs() < 0.1, "{lowest}");
+        assert!(t.iter().any(|v| (*v - -Vec3::Z).length() < 1e-6), "no view straight down");
+        // One rotation of the whole set: unit views, every angle between two of them kept.
+        for (i, a) in t.iter().enumerate() {
+            assert!((a.length() - 1.0).abs() < 1e-5);
+            for (j, b) in t.iter().enumerate() {
+                assert!((a.dot(*b) - p[i].dot(p[j])).abs() < 1e-5, "views {i} and {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn configs_written_before_the_turned_views_read_as_the_plain_lattice() {
+        let mut json = serde_json::to_value(GraspNetConfig::cpu()).unwrap();
+        json.as_object_mut().unwrap().remove("vertical_view");
+        let old: GraspNetConfig = serde_json::from_value(json).unwrap();
+        assert!(!old.vertical_view);
+        assert!(GraspNetConfig::default().vertical_view, "new trainings turn the views");
     }
 }

@@ -16,7 +16,6 @@ use super::cylinder::{Cylinder, cylinder_group};
 use super::encoder::{COORD_SCALE, Encoded, Encoder, index_tensor, points_tensor};
 use super::layers::{LocalAttention, SharedMlp, seeded_init};
 use crate::math::Vec3;
-use crate::perception::grasp::labels::fibonacci_sphere;
 use crate::perception::grasp::point_grid::PointGrid;
 
 /// What the grasp heads give for the seeds of one cloud.
@@ -68,7 +67,7 @@ impl GraspModel {
         let scales = cfg.cylinder_scales().len();
         Ok(Self {
             cfg: cfg.clone(),
-            views: fibonacci_sphere(cfg.views),
+            views: cfg.view_directions(),
             encoder: Encoder::new(cfg, vb.pp("encoder"))?,
             approach_hidden: SharedMlp::new(&[w, w], true, vb.pp("approach_hidden"))?,
             approach_out: linear(w, 1 + cfg.views, vb.pp("approach_out"))?,

@@ -214,6 +214,27 @@ fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
 }
 
 #[test]
+fn a_checkpoint_of_the_plain_views_resumes_turned_and_not_the_other_way() {
+    let plain = GraspNetConfig { vertical_view: false, ..tiny() };
+    let turned = GraspNetConfig { vertical_view: true, ..tiny() };
+    let views = vec![synthetic_view()];
+    let settings = TrainSettings { steps: 2, batch: 1, lr: 1e-3, seed: 8, checkpoint_every: 1 };
+    let dir = tempfile::tempdir().unwrap();
+    train(&plain, &settings, &views, dir.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    let more = TrainSettings { steps: 4, ..settings.clone() };
+    let (model, _, state) = train(&turned, &more, &views, dir.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    assert_eq!(state.step, 4);
+    assert_eq!(state.runs.iter().map(|r| r.vertical_view).collect::<Vec<_>>(), [false, true]);
+    assert!(state.config.vertical_view);
+    assert_eq!(model.views, turned.view_directions());
+    // The targets of the plain views are not read for the turned ones.
+    assert_eq!(state.runs[1].targets_cached, 0);
+    let back = TrainSettings { steps: 6, ..settings };
+    let err = train(&plain, &back, &views, dir.path(), RunBudget::default(), &mut |_, _| {}).err().unwrap();
+    assert!(format!("{err:#}").contains("config differs"), "{err:#}");
+}
+
+#[test]
 fn cached_targets_read_back_equal_and_a_cache_for_other_targets_is_ignored() {
     use super::target_cache::{CacheError, CacheKey, load, save};
     let cfg = tiny();
@@ -227,7 +248,7 @@ fn cached_targets_read_back_equal_and_a_cache_for_other_targets_is_ignored() {
         view.objects[0].computed().map(|(p, t)| (p, t.clone())).collect();
     assert!(!filled.is_empty());
     let views = vec![view];
-    let key = CacheKey::of(&views, 4, (cfg.views, cfg.angles, cfg.depths_m.len()), cfg.offset_head);
+    let key = CacheKey::of(&views, 4, &cfg);
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("targets.bin");
     assert_eq!(save(&path, &key, &views).unwrap(), filled.len());

@@ -17,6 +17,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
+use super::config::GraspNetConfig;
 use super::data::{TrainView, ViewObject};
 use super::targets::SeedTargets;
 
@@ -39,6 +40,9 @@ pub struct CacheKey {
     pub depths: usize,
     /// Whether offsets are targets (the collision labels place grasps by them).
     pub offset_head: bool,
+    /// Whether the view set is turned to straight down (absent in older files: false).
+    #[serde(default)]
+    pub vertical_view: bool,
     /// Training views in all.
     pub training_views: usize,
     /// Each scene's label points per object, in scene order.
@@ -58,15 +62,20 @@ pub fn scenes(views: &[TrainView]) -> Vec<Arc<Vec<ViewObject>>> {
 }
 
 impl CacheKey {
-    /// The key of a training set under a model of `views`, `angles`, `depths`.
-    pub fn of(
-        train: &[TrainView],
-        seed: u64,
-        (views, angles, depths): (usize, usize, usize),
-        offset_head: bool,
-    ) -> Self {
+    /// The key of a training set under the views, angles, depths and heads of `cfg`.
+    pub fn of(train: &[TrainView], seed: u64, cfg: &GraspNetConfig) -> Self {
         let points = scenes(train).iter().map(|s| s.iter().map(|o| o.table.points.len()).collect()).collect();
-        Self { version: TARGETS_VERSION, seed, views, angles, depths, offset_head, training_views: train.len(), points }
+        Self {
+            version: TARGETS_VERSION,
+            seed,
+            views: cfg.views,
+            angles: cfg.angles,
+            depths: cfg.depths_m.len(),
+            offset_head: cfg.offset_head,
+            vertical_view: cfg.vertical_view,
+            training_views: train.len(),
+            points,
+        }
     }
 }
 

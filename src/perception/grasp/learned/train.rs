@@ -77,6 +77,10 @@ pub struct TrainRun {
     /// them (0 in older states).
     #[serde(default)]
     pub targets_cached: usize,
+    /// Whether its view set was turned to straight down (absent in older states: false, the
+    /// plain lattice).
+    #[serde(default)]
+    pub vertical_view: bool,
 }
 
 /// The files of a training folder.
@@ -203,8 +207,11 @@ pub fn train(
         let text = std::fs::read_to_string(files.state())?;
         let saved: TrainState = serde_json::from_str(&text)
             .with_context(|| format!("{}: not a training state", files.state().display()))?;
+        // A checkpoint of the plain view set resumes with it turned (the weights' shapes are
+        // the same; the targets are computed anew for the turned views).
+        let turned = GraspNetConfig { vertical_view: cfg.vertical_view, ..saved.config.clone() };
         anyhow::ensure!(
-            saved.config == *cfg,
+            turned == *cfg && (!saved.config.vertical_view || cfg.vertical_view),
             "{}: the checkpoint's model config differs from this run's (use another --work folder)",
             files.state().display()
         );
@@ -216,7 +223,7 @@ pub fn train(
         truncate_curve(&files.losses(), saved.step)?;
     }
     // The targets an earlier run computed (a file for other targets is rewritten).
-    let key = CacheKey::of(views, settings.seed, (cfg.views, cfg.angles, cfg.depths_m.len()), cfg.offset_head);
+    let key = CacheKey::of(views, settings.seed, cfg);
     let cached = match target_cache::load(&files.targets(), &key, views) {
         Ok(n) => n,
         Err(CacheError::Missing | CacheError::OtherKey(_)) => 0,
@@ -238,6 +245,7 @@ pub fn train(
             wall_s: 0.0,
             threads: rayon::current_num_threads(),
             targets_cached: cached,
+            vertical_view: cfg.vertical_view,
         });
     }
     let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(files.losses())?;
