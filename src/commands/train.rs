@@ -116,15 +116,15 @@ fn model_card(
         "# Learned grasp detector{}\n\n\
          The grasp model of Li et al. 2025 (section 3.3), scaled for two CPU cores; see\n\
          `src/perception/grasp/learned/`. {} parameters.\n\n\
-         - Input: {} points of the workspace cloud (the paper: 20,000); set abstractions of {} and {}\n\
+         - Input: {} points of the workspace cloud (the paper: 20,000); set abstractions of {} and {}\n  \
            centres; width {}; {} seeds; {} views ({}), {} angles, {} depths; local attention {}; offset head {}.\n\
-         - Data: {} rendered views of {} `seen` scenes at seed {} (the evaluation scenes use another\n\
-           seed), noisy depth as the camera sees it; force-closure labels from `data/labels`. The\n\
-           views, the graspable flag, the angles, widths, offsets and tolerances count only the label\n\
-           grasps where the gripper clears the true scene (collision labels,\n\
-           `learned/collision_targets.rs`); the scores count every label grasp of a cell (the\n\
+         - Data: {} rendered views of {} `seen` scenes at seed {} (the evaluation scenes use another\n  \
+           seed), noisy depth as the camera sees it; force-closure labels from `data/labels`. The\n  \
+           views, the graspable flag, the angles, widths, offsets and tolerances count only the label\n  \
+           grasps where the gripper clears the true scene (collision labels,\n  \
+           `learned/collision_targets.rs`); the scores count every label grasp of a cell (the\n  \
            detector's grasps are checked for collisions at test time).\n\
-         - Training: {} of {} steps, {} views a step, Adam at {} (cosine to a tenth), seed {};\n\
+         - Training: {} of {} steps, {} views a step, Adam at {} (cosine to a tenth), seed {};\n  \
            {:.0} s of training on this machine{}.\n\
          - Made by{}\n\
          - Labels: `graspbench dataset grasp` or the first `eval grasp`, cached in `data/labels`.\n\
@@ -254,5 +254,12 @@ mod tests {
         let text = made_by(&state, &args);
         assert!(text.contains("steps 0-600: earlier runs"), "{text}");
         assert!(text.contains("steps 600-900"), "{text}");
+        // The whole card: its list items' continuation lines indented under them.
+        let card = model_card(&GraspNetConfig::tiny(), &state.settings, &state, 1000, &args, 8);
+        assert!(
+            card.contains("and 16\n  centres; width 16; 16 seeds; 8 views (the Fibonacci lattice turned"),
+            "{card}"
+        );
+        assert!(card.contains("another\n  seed), noisy depth"), "{card}");
     }
 }

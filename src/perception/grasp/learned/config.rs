@@ -120,9 +120,9 @@ impl GraspNetConfig {
     /// The model's approach views in the world frame: the Fibonacci lattice over the sphere
     /// ([`fibonacci_sphere`]), with `vertical_view` turned by the smallest rotation that takes
     /// its lowest view to straight down. A table-top grasp's approach is most often vertical;
-    /// the plain lattice's nearest view at 60 views is 10.5 degrees off it, and a grasp down
-    /// the side of a low object at that tilt puts one fingertip about 6 mm lower than the other
-    /// (measured, the shipped 21,600-step model: on the 3.5 cm mouse every deep pinch
+    /// the plain lattice's nearest view at 60 views is 10.5 degrees off it, and at that tilt
+    /// the lower fingertip of a 6.5 cm pinch sits up to 6 mm below a vertical one's (measured
+    /// on the 21,600-step model of the plain views: on the 3.5 cm mouse every deep pinch
     /// collided with the table plane and the chosen ones pinched its top, 12 of 20 held).
     pub fn view_directions(&self) -> Vec<Vec3> {
         let views = fibonacci_sphere(self.views);

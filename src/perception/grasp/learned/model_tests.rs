@@ -260,6 +260,8 @@ fn cached_targets_read_back_equal_and_a_cache_for_other_targets_is_ignored() {
     // Another seed's scenes, or a model of other views: not these targets.
     let other = CacheKey { seed: 5, ..key.clone() };
     assert!(matches!(load(&path, &other, &[synthetic_view()]), Err(CacheError::OtherKey(_))));
+    let other = CacheKey { vertical_view: !key.vertical_view, ..key.clone() };
+    assert!(matches!(load(&path, &other, &[synthetic_view()]), Err(CacheError::OtherKey(_))));
     let other = CacheKey { views: key.views + 1, ..key };
     assert!(matches!(load(&path, &other, &[synthetic_view()]), Err(CacheError::OtherKey(_))));
     assert!(matches!(load(&dir.path().join("none.bin"), &other, &fresh), Err(CacheError::Missing)));
