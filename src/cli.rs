@@ -269,10 +269,10 @@ pub struct GraspTrainArgs {
     #[arg(long, default_value = "results/runs/train-grasp")]
     pub work: PathBuf,
     /// Training scenes (8-12 `seen` objects each; the shipped model's 80).
-    #[arg(long, default_value_t = 80)]
+    #[arg(long, default_value_t = crate::perception::grasp::learned::train::DEFAULT_SCENES)]
     pub scenes: usize,
     /// Camera views per scene.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = crate::perception::grasp::learned::train::DEFAULT_VIEWS_PER_SCENE)]
     pub views: usize,
     /// Steps in all (a resumed run counts the earlier ones; the shipped model: 3600, then
     /// resumed with 5400, 7200, 10800 and 14400).

@@ -25,7 +25,9 @@ use crate::perception::grasp::learned::data::training_views;
 use crate::perception::grasp::learned::detector::model_files;
 use crate::perception::grasp::learned::model::GraspModel;
 use crate::perception::grasp::learned::targets::GraspTable;
-use crate::perception::grasp::learned::train::{RunBudget, TrainSettings, WorkFiles, train};
+use crate::perception::grasp::learned::train::{
+    DEFAULT_SCENES, DEFAULT_VIEWS_PER_SCENE, RunBudget, TrainRun, TrainSettings, WorkFiles, train,
+};
 use crate::robot::Robot;
 
 /// Runs the command.
@@ -168,14 +170,15 @@ fn model_card(
 /// The card's commands, one a run (a resumed training has several; the schedule restarts
 /// warm at each larger `--steps`), with what each did.
 fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &GraspTrainArgs) -> String {
-    let command = |steps: usize, batch: usize, lr: f64, vertical_view: bool| {
+    let command = |run: &TrainRun| {
+        let (steps, batch, lr) = (run.steps, run.batch, run.lr);
         format!(
             "`graspbench train grasp --scenes {} --views {} --steps {steps} --batch {batch} --lr {lr} --seed {}{}{} --work W`",
-            args.scenes,
-            args.views,
+            run.scenes.unwrap_or(DEFAULT_SCENES),
+            run.views_per_scene.unwrap_or(DEFAULT_VIEWS_PER_SCENE),
             args.seed,
             if args.ablation { " --ablation" } else { "" },
-            if vertical_view { "" } else { " --plain-views" },
+            if run.vertical_view { "" } else { " --plain-views" },
         )
     };
     let mut out = String::from(":");
@@ -191,7 +194,7 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
             "\n  - steps {}-{}: {}, learning rate from {:.6}, {:.0} s on {} thread{}{}",
             run.from_step,
             run.to_step,
-            command(run.steps, run.batch, run.lr, run.vertical_view),
+            command(run),
             run.start_lr,
             run.wall_s,
             run.threads,
@@ -209,7 +212,7 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::perception::grasp::learned::train::{TrainRun, TrainState};
+    use crate::perception::grasp::learned::train::TrainState;
     use clap::Parser;
 
     #[test]
@@ -231,6 +234,8 @@ mod tests {
             threads: 1,
             targets_cached: 0,
             vertical_view: false,
+            scenes: None,
+            views_per_scene: None,
         };
         let settings = TrainSettings { steps: 900, batch: 2, lr: 1e-3, seed: 7, checkpoint_every: 25 };
         let mut state = TrainState {
@@ -245,10 +250,13 @@ mod tests {
         assert!(text.contains("steps 0-600: `graspbench train grasp --scenes 80 --views 4 --steps 600"), "{text}");
         assert!(text.contains("steps 600-900: `graspbench train grasp --scenes 80 --views 4 --steps 900"), "{text}");
         assert!(text.contains("--seed 7 --plain-views --work W"), "{text}");
-        // A run with the turned view set needs no flag for it.
+        // A run with the turned view set needs no flag for it; one on more scenes says so.
         state.runs[1].vertical_view = true;
+        state.runs[1].scenes = Some(160);
         let text = made_by(&state, &args);
         assert!(text.contains("--steps 900 --batch 2 --lr 0.001 --seed 7 --work W"), "{text}");
+        assert!(text.contains("steps 600-900: `graspbench train grasp --scenes 160 --views 4"), "{text}");
+        assert!(text.contains("steps 0-600: `graspbench train grasp --scenes 80 --views 4"), "{text}");
         // A state resumed from an older version's checkpoint: the first 600 steps are unknown.
         state.runs.remove(0);
         let text = made_by(&state, &args);

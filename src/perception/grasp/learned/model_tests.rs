@@ -188,6 +188,7 @@ fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
     let whole = tempfile::tempdir().unwrap();
     let (_, a, state) = train(&cfg, &settings, &views, whole.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
     assert_eq!(state.runs.iter().map(|r| (r.from_step, r.to_step)).collect::<Vec<_>>(), [(0, 6)]);
+    assert_eq!((state.runs[0].scenes, state.runs[0].views_per_scene), (Some(1), Some(1)));
     let split = tempfile::tempdir().unwrap();
     let first = RunBudget { steps: Some(3), ..Default::default() };
     let (_, _, state) = train(&cfg, &settings, &views, split.path(), first, &mut |_, _| {}).unwrap();

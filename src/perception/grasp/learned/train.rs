@@ -81,7 +81,19 @@ pub struct TrainRun {
     /// plain lattice).
     #[serde(default)]
     pub vertical_view: bool,
+    /// Its training scenes and views per scene (`None` in the states written before these
+    /// fields, whose runs all trained on [`DEFAULT_SCENES`] x [`DEFAULT_VIEWS_PER_SCENE`]).
+    #[serde(default)]
+    pub scenes: Option<usize>,
+    /// See `scenes`.
+    #[serde(default)]
+    pub views_per_scene: Option<usize>,
 }
+
+/// `train grasp`'s default training scenes.
+pub const DEFAULT_SCENES: usize = 80;
+/// `train grasp`'s default camera views per scene.
+pub const DEFAULT_VIEWS_PER_SCENE: usize = 4;
 
 /// The files of a training folder.
 pub struct WorkFiles {
@@ -234,6 +246,7 @@ pub fn train(
         target_cache::save(&files.targets(), &key, views)
             .with_context(|| format!("writing {}", files.targets().display()))
     };
+    let scene_count = target_cache::scenes(views).len();
     if state.step < settings.steps {
         state.runs.push(TrainRun {
             from_step: state.step,
@@ -246,6 +259,8 @@ pub fn train(
             threads: rayon::current_num_threads(),
             targets_cached: cached,
             vertical_view: cfg.vertical_view,
+            scenes: Some(scene_count),
+            views_per_scene: Some(views.len() / scene_count.max(1)),
         });
     }
     let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(files.losses())?;
