@@ -171,11 +171,13 @@ fn model_card(
 /// warm at each larger `--steps`), with what each did.
 fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &GraspTrainArgs) -> String {
     let command = |run: &TrainRun| {
-        let (steps, batch, lr) = (run.steps, run.batch, run.lr);
         format!(
-            "`graspbench train grasp --scenes {} --views {} --steps {steps} --batch {batch} --lr {lr} --seed {}{}{} --work W`",
+            "`graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}{} --work W`",
             run.scenes.unwrap_or(DEFAULT_SCENES),
             run.views_per_scene.unwrap_or(DEFAULT_VIEWS_PER_SCENE),
+            run.steps,
+            run.batch,
+            run.lr,
             args.seed,
             if args.ablation { " --ablation" } else { "" },
             if run.vertical_view { "" } else { " --plain-views" },

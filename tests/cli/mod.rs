@@ -423,58 +423,45 @@ fn the_gate_refuses_a_baseline_of_other_perception() {
     );
 }
 
+/// `run` of `trials` smoke trials with oracle grounding and the learned grasps of `model`.
+/// (`--jobs` when given).
+fn learned_smoke_args(model: &Path, out: &Path, trials: &str, jobs: Option<&str>) -> Vec<String> {
+    let args = ["run", "scenarios/smoke.toml", "--grounding", "oracle", "--grasps", "learned", "--no-trace"];
+    let mut v: Vec<String> = args.iter().map(|a| a.to_string()).collect();
+    v.extend(["--trials".into(), trials.into()]);
+    if let Some(jobs) = jobs {
+        v.extend(["--jobs".into(), jobs.into()]);
+    }
+    v.extend(["--grasp-model".into(), model.display().to_string(), "--out".into(), out.display().to_string()]);
+    v
+}
+
+fn as_strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
+/// Writes an untrained model of `cfg` (weights drawn at `seed`) into `dir`.
+fn write_untrained_model(dir: &Path, cfg: &graspbench::perception::grasp::learned::config::GraspNetConfig, seed: u64) {
+    use graspbench::perception::grasp::learned::model::GraspModel;
+    std::fs::create_dir_all(dir).unwrap();
+    GraspModel::fresh(cfg, seed).unwrap().1.save(dir.join("model.safetensors")).unwrap();
+    std::fs::write(dir.join("config.json"), serde_json::to_string(cfg).unwrap()).unwrap();
+}
+
 #[test]
 fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one() {
     use graspbench::perception::grasp::learned::config::GraspNetConfig;
-    use graspbench::perception::grasp::learned::model::GraspModel;
     let tmp = tempfile::tempdir().unwrap();
-    let missing = tmp.path().join("no-model");
-    expect_input_error(
-        &[
-            "run",
-            "scenarios/smoke.toml",
-            "--grounding",
-            "oracle",
-            "--grasps",
-            "learned",
-            "--no-trace",
-            "--trials",
-            "1",
-            "--grasp-model",
-            missing.to_str().unwrap(),
-            "--out",
-            tmp.path().join("a").to_str().unwrap(),
-        ],
-        "no-model/config.json",
-        "train grasp",
-    );
+    let args = learned_smoke_args(&tmp.path().join("no-model"), &tmp.path().join("a"), "1", None);
+    expect_input_error(&as_strs(&args), "no-model/config.json", "train grasp");
     // An untrained tiny model: the wiring runs whatever the grasps are worth.
     let model = tmp.path().join("model");
-    std::fs::create_dir_all(&model).unwrap();
     let cfg = GraspNetConfig { points: 2048, sa1_centres: 256, sa2_centres: 64, seeds: 64, ..GraspNetConfig::tiny() };
-    let (_, varmap) = GraspModel::fresh(&cfg, 1).unwrap();
-    varmap.save(model.join("model.safetensors")).unwrap();
-    std::fs::write(model.join("config.json"), serde_json::to_string(&cfg).unwrap()).unwrap();
+    write_untrained_model(&model, &cfg, 1);
     // Two trials with one job and with two: the same records (rule 7).
     let run = |name: &str, jobs: &str| {
         let out = tmp.path().join(name);
-        let o = graspbench(&[
-            "run",
-            "scenarios/smoke.toml",
-            "--grounding",
-            "oracle",
-            "--grasps",
-            "learned",
-            "--no-trace",
-            "--trials",
-            "2",
-            "--jobs",
-            jobs,
-            "--grasp-model",
-            model.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ]);
+        let o = graspbench(&as_strs(&learned_smoke_args(&model, &out, "2", Some(jobs))));
         assert!(o.status.success(), "{}", stderr(&o));
         records(&out)
     };
@@ -482,29 +469,10 @@ fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one
     assert_eq!(recs.len(), 2);
     // The folder of this model's trials is not resumed with another model's weights.
     let other = tmp.path().join("other-model");
-    std::fs::create_dir_all(&other).unwrap();
-    GraspModel::fresh(&cfg, 2).unwrap().1.save(other.join("model.safetensors")).unwrap();
-    std::fs::write(other.join("config.json"), serde_json::to_string(&cfg).unwrap()).unwrap();
+    write_untrained_model(&other, &cfg, 2);
     let b = tmp.path().join("b");
-    expect_input_error(
-        &[
-            "run",
-            "scenarios/smoke.toml",
-            "--grounding",
-            "oracle",
-            "--grasps",
-            "learned",
-            "--no-trace",
-            "--trials",
-            "2",
-            "--grasp-model",
-            other.to_str().unwrap(),
-            "--out",
-            b.to_str().unwrap(),
-        ],
-        "b/run.json",
-        "holds another run",
-    );
+    let args = learned_smoke_args(&other, &b, "2", None);
+    expect_input_error(&as_strs(&args), "b/run.json", "holds another run");
     assert_eq!(records(&b), recs, "the finished trials are kept");
     assert!(recs.iter().all(|r| r.failure != Some(graspbench::judge::FailureKind::Error)), "{recs:?}");
     assert_eq!(recs, run("c", "2"));
