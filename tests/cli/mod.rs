@@ -400,7 +400,7 @@ fn the_smoke_run_with_the_shipped_models_passes_the_gate_against_its_committed_b
 #[test]
 fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_baseline() {
     // 24 of the 120 trials (four a group) with the defaults: enough that the Fisher test fails
-    // a real drop (24 / 24 committed; 3 / 24 fails), in a few seconds.
+    // a real drop (23 / 24 committed; 3 / 24 fails), in a few seconds.
     let tmp = tempfile::tempdir().unwrap();
     let baseline = "results/baselines/paper-table4-24.json";
     let summary = run_into(&tmp.path().join("slice"), &["run", "scenarios/paper-table4.toml", "--trials", "24"]);
@@ -408,7 +408,7 @@ fn a_slice_of_paper_table4_with_the_shipped_models_passes_the_gate_against_its_b
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     let worse = summary_file_of(tmp.path(), "worse.json", 3, 24, "learned", "learned");
     let o = gate(&worse, baseline);
-    assert_eq!(o.status.code(), Some(1), "3 / 24 against 24 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
+    assert_eq!(o.status.code(), Some(1), "3 / 24 against 23 / 24 is a real drop: {}{}", stdout(&o), stderr(&o));
 }
 
 #[test]
