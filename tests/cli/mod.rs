@@ -423,8 +423,8 @@ fn the_gate_refuses_a_baseline_of_other_perception() {
     );
 }
 
-/// `run` of `trials` smoke trials with oracle grounding and the learned grasps of `model`.
-/// (`--jobs` when given).
+/// The arguments of `run` on `trials` smoke trials with oracle grounding and the learned
+/// grasps of `model` into `out` (with `--jobs` when given).
 fn learned_smoke_args(model: &Path, out: &Path, trials: &str, jobs: Option<&str>) -> Vec<String> {
     let args = ["run", "scenarios/smoke.toml", "--grounding", "oracle", "--grasps", "learned", "--no-trace"];
     let mut v: Vec<String> = args.iter().map(|a| a.to_string()).collect();
