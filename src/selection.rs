@@ -104,9 +104,15 @@ pub fn dilate_mask(mask: &[bool], width: u32, radius_px: u32) -> Vec<bool> {
 
 /// Whether the centre of `grasp` projects inside the target region.
 pub fn centre_on_target(grasp: &Grasp, camera: &Camera, region: &TargetRegion) -> bool {
+    centre_in_region(grasp, camera, region, region.mask.contains(&true))
+}
+
+/// [`centre_on_target`] with whether the region's mask holds a pixel told (finding out reads
+/// the whole mask, 307,200 flags at 640x480: once for all the candidates, not once each; the
+/// scan per candidate was a quarter of a paper-table4 run's time).
+fn centre_in_region(grasp: &Grasp, camera: &Camera, region: &TargetRegion, has_mask: bool) -> bool {
     let p = camera.camera_from_world().transform_point(grasp.center_m);
     let Some([u, v]) = camera.intrinsics.project(p) else { return false };
-    let has_mask = region.mask.contains(&true);
     if has_mask {
         let Some((col, row)) = camera.intrinsics.pixel_of(u, v) else { return false };
         let i = row as usize * camera.intrinsics.width as usize + col as usize;
@@ -131,7 +137,8 @@ pub fn on_target_free_unique(
     counts: &mut SelectionCounts,
 ) -> Vec<Grasp> {
     counts.candidates = candidates.len();
-    let on: Vec<Grasp> = candidates.iter().copied().filter(|g| centre_on_target(g, camera, region)).collect();
+    let has_mask = region.mask.contains(&true);
+    let on: Vec<Grasp> = candidates.iter().copied().filter(|g| centre_in_region(g, camera, region, has_mask)).collect();
     counts.off_target = candidates.len() - on.len();
     let keep: Vec<bool> = on.par_iter().map(|g| !collides(g)).collect();
     let free: Vec<Grasp> = on.iter().zip(keep).filter(|(_, k)| *k).map(|(g, _)| *g).collect();

@@ -138,10 +138,11 @@ impl LearnedDetector {
                 order
             })
             .collect();
+        let context = self.model.seed_context(&points, &seeds)?;
         let mut out: Vec<(Grasp, u32)> = Vec::new();
         for rank in 0..views_per_seed.clamp(1, cfg.views) {
             let views: Vec<usize> = ranked_views.iter().map(|r| r[rank]).collect();
-            let heads = self.model.operate(&points, &seeds, &views, &hidden)?;
+            let heads = self.model.operate(&points, &seeds, &context, &views, &hidden)?;
             let scores = heads.scores.to_vec3::<f32>()?; // [S, D, A]
             let logits = heads.angle_logits.to_vec3::<f32>()?;
             let widths = heads.widths_m.to_vec3::<f32>()?;

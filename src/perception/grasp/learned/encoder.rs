@@ -108,7 +108,7 @@ impl Encoder {
         let g1 = ball_query(points, &grid0, &centres1, cfg.sa1_radius_m, k);
         let off1 =
             Tensor::from_vec(grouped_offsets(points, &centres1, &g1, k, cfg.sa1_radius_m), (g1.len(), 3), device)?;
-        let f1 = self.sa1.forward(&off1)?.reshape((centres1.len(), k, ()))?.max(1)?;
+        let f1 = self.sa1.forward_max_pooled(&off1, k)?;
         // Set abstraction 2 over the first's centres, with their features.
         let idx2 = farthest_point_sample(&centres1, cfg.sa2_centres, 0);
         let centres2: Vec<Vec3> = idx2.iter().map(|&i| centres1[i as usize]).collect();
@@ -117,7 +117,7 @@ impl Encoder {
         let off2 =
             Tensor::from_vec(grouped_offsets(&centres1, &centres2, &g2, k, cfg.sa2_radius_m), (g2.len(), 3), device)?;
         let feats2 = f1.index_select(&index_tensor(&g2, device)?, 0)?;
-        let f2 = self.sa2.forward(&Tensor::cat(&[off2, feats2], 1)?)?.reshape((centres2.len(), k, ()))?.max(1)?;
+        let f2 = self.sa2.forward_max_pooled(&Tensor::cat(&[off2, feats2], 1)?, k)?;
         // The transformer block on the coarse set.
         let xyz2 = (points_tensor(&centres2, device)? * COORD_SCALE)?;
         let f2 = self.transformer.forward(&f2, &xyz2)?;

@@ -6,6 +6,8 @@
 use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 
+use super::group_max::group_max;
+
 /// Linear layers with ReLU between them (and after the last when `relu_last`), applied to the
 /// last dimension: PointNet's shared MLP.
 pub struct SharedMlp {
@@ -19,6 +21,25 @@ impl SharedMlp {
         let layers =
             dims.windows(2).enumerate().map(|(i, w)| linear(w[0], w[1], vb.pp(i))).collect::<Result<Vec<_>>>()?;
         Ok(Self { layers, relu_last })
+    }
+
+    /// The MLP on `x` `[G * k, C_in]` (groups of `k` consecutive rows) max-pooled over each
+    /// group: `[G, C_out]`, the same numbers as [`Module::forward`] then [`group_max`]. The last
+    /// layer's bias and ReLU come after the pooling, on `k` times fewer rows: adding a constant
+    /// and ReLU are monotone (in floating point too), so they commute with the maximum.
+    pub fn forward_max_pooled(&self, x: &Tensor, k: usize) -> Result<Tensor> {
+        let (last, hidden) = self.layers.split_last().expect("an MLP has a layer");
+        let mut x = x.clone();
+        for l in hidden {
+            x = l.forward(&x)?.relu()?;
+        }
+        let rows = x.dim(0)?;
+        let z = x.matmul(&last.weight().t()?)?;
+        let mut pooled = group_max(&z.reshape((rows / k, k, ()))?)?;
+        if let Some(bias) = last.bias() {
+            pooled = pooled.broadcast_add(bias)?;
+        }
+        if self.relu_last { pooled.relu() } else { Ok(pooled) }
     }
 }
 
@@ -131,17 +152,25 @@ impl LocalAttention {
         })
     }
 
-    /// Features `x` `[S, C]`; `neighbours` `[S * k]` (u32) indices into the seeds; `offsets`
-    /// `[S, k, 3]` the neighbours' positions less the seed's, metres.
-    pub fn forward(&self, x: &Tensor, neighbours: &Tensor, offsets: &Tensor) -> Result<Tensor> {
+    /// The encoding of the neighbours' offsets `[S, k, 3]` (their positions less the seed's, in
+    /// the networks' coordinates): `[S, k, C]`, for [`Self::forward`]. It depends on the seeds
+    /// alone, so the views of one cloud share it.
+    pub fn encode_offsets(&self, offsets: &Tensor) -> Result<Tensor> {
+        self.position.forward(&(offsets * 10.0)?)
+    }
+
+    /// Features `x` `[S, C]`; `neighbours` `[S * k]` (u32) indices into the seeds; `position`
+    /// their offsets encoded ([`Self::encode_offsets`]).
+    pub fn forward(&self, x: &Tensor, neighbours: &Tensor, position: &Tensor) -> Result<Tensor> {
         let (s, c) = x.dims2()?;
         let k = neighbours.dim(0)? / s;
         let h = self.norm.forward(x)?;
         let q = self.q.forward(&h)?.reshape((s, 1, c))?;
-        let gathered = h.index_select(neighbours, 0)?;
-        let pos = self.position.forward(&(offsets * 10.0)?)?;
-        let keys = (self.k.forward(&gathered)?.reshape((s, k, c))? + &pos)?;
-        let values = (self.v.forward(&gathered)?.reshape((s, k, c))? + pos)?;
+        // Keys and values of every seed, then each seed's neighbours' rows of them (the
+        // projections are per row: the same numbers as projecting the gathered rows, on `k`
+        // times fewer).
+        let keys = (self.k.forward(&h)?.index_select(neighbours, 0)?.reshape((s, k, c))? + position)?;
+        let values = (self.v.forward(&h)?.index_select(neighbours, 0)?.reshape((s, k, c))? + position)?;
         let scores = (q.broadcast_mul(&keys)?.sum(D::Minus1)? / (c as f64).sqrt())?;
         let weights = candle_nn::ops::softmax(&scores, D::Minus1)?.unsqueeze(2)?;
         let attended = values.broadcast_mul(&weights)?.sum(1)?;
@@ -173,4 +202,29 @@ pub fn seeded_init(varmap: &candle_nn::VarMap, seed: u64) -> Result<()> {
         var.set(&Tensor::from_vec(values, shape, var.device())?)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{DType, Device};
+    use candle_nn::VarMap;
+
+    use super::*;
+
+    #[test]
+    fn pooling_before_the_last_bias_and_relu_gives_the_same_numbers() {
+        let varmap = VarMap::new();
+        let vb = VarBuilder::from_varmap(&varmap, DType::F32, &Device::Cpu);
+        let with_relu = SharedMlp::new(&[3, 8, 16], true, vb.pp("a")).unwrap();
+        let without = SharedMlp::new(&[3, 8, 16], false, vb.pp("b")).unwrap();
+        seeded_init(&varmap, 3).unwrap();
+        // 6 groups of 4 rows, some repeated (a padded group's ties).
+        let mut x = Tensor::randn(0f32, 1.0, (24, 3), &Device::Cpu).unwrap();
+        x = Tensor::cat(&[x.narrow(0, 0, 20).unwrap(), x.narrow(0, 16, 4).unwrap()], 0).unwrap();
+        for mlp in [&with_relu, &without] {
+            let pooled = mlp.forward_max_pooled(&x, 4).unwrap().to_vec2::<f32>().unwrap();
+            let plain = mlp.forward(&x).unwrap().reshape((6, 4, 16)).unwrap().max(1).unwrap();
+            assert_eq!(pooled, plain.to_vec2::<f32>().unwrap());
+        }
+    }
 }

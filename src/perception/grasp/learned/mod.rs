@@ -9,6 +9,7 @@ pub mod cylinder;
 pub mod data;
 pub mod detector;
 pub mod encoder;
+pub mod group_max;
 pub mod layers;
 pub mod loss;
 pub mod model;

@@ -123,12 +123,30 @@ impl GraspModel {
         Ok((out.narrow(1, 0, 1)?.squeeze(1)?, out.narrow(1, 1, self.cfg.views)?, hidden))
     }
 
+    /// What the heads need of the seeds alone, the same for every view they are grouped along
+    /// (see [`SeedContext`]).
+    pub fn seed_context(&self, points: &[Vec3], seeds: &[u32]) -> Result<SeedContext> {
+        let attention = match &self.local_attention {
+            Some(attention) => {
+                let k = self.cfg.local_neighbours;
+                let (neighbours, offsets) = seed_neighbours(points, seeds, k);
+                let offsets = Tensor::from_vec(offsets, (seeds.len(), k, 3), &self.device)?;
+                let position = attention.encode_offsets(&(offsets * COORD_SCALE)?)?;
+                Some((index_tensor(&neighbours, &self.device)?, position))
+            }
+            None => None,
+        };
+        Ok(SeedContext { grid: PointGrid::new(points, 0.02), attention })
+    }
+
     /// The heads after the approach: cylinder grouping along each seed's view `views[s]`,
-    /// local attention, OperationNet and ToleranceNet.
+    /// local attention, OperationNet and ToleranceNet; `context` is the seeds'
+    /// ([`Self::seed_context`]).
     pub fn operate(
         &self,
         points: &[Vec3],
         seeds: &[u32],
+        context: &SeedContext,
         views: &[usize],
         approach_features: &Tensor,
     ) -> Result<SeedHeads> {
@@ -136,7 +154,7 @@ impl GraspModel {
         let s = seeds.len();
         let k = cfg.cylinder_points;
         let scales = cfg.cylinder_scales();
-        let grid = PointGrid::new(points, 0.02);
+        let grid = &context.grid;
         // [S, scales, k, 3], seed-major (the seeds grouped in parallel, kept in order).
         let per_seed: Vec<Vec<f32>> = seeds
             .par_iter()
@@ -146,7 +164,7 @@ impl GraspModel {
                 let mut coords = Vec::with_capacity(scales.len() * k * 3);
                 for &(radius_m, depth_m) in &scales {
                     let c = Cylinder { radius_m, depth_m, back_m: cfg.cylinder_back_m };
-                    coords.extend(cylinder_group(points, &grid, seed, self.views[v], &c, k, &mut found));
+                    coords.extend(cylinder_group(points, grid, seed, self.views[v], &c, k, &mut found));
                 }
                 coords
             })
@@ -155,14 +173,12 @@ impl GraspModel {
         let coords = Tensor::from_vec(coords, (s * scales.len() * k, 3), &self.device)?;
         // Shared MLP and max pooling per cylinder (equation 4), the scales fused by the 1-D
         // convolution (equation 3).
-        let pooled = self.cylinder_mlp.forward(&coords)?.reshape((s * scales.len(), k, ()))?.max(1)?;
+        let pooled = self.cylinder_mlp.forward_max_pooled(&coords, k)?;
         let stacked = pooled.reshape((s, scales.len() * cfg.width))?;
         let local = self.scale_fusion.forward(&stacked)?.relu()?;
         let mut fused = (local + approach_features)?;
-        if let Some(attention) = &self.local_attention {
-            let (neighbours, offsets) = seed_neighbours(points, seeds, cfg.local_neighbours);
-            let offsets = Tensor::from_vec(offsets, (s, cfg.local_neighbours, 3), &self.device)?;
-            fused = attention.forward(&fused, &index_tensor(&neighbours, &self.device)?, &(offsets * COORD_SCALE)?)?;
+        if let (Some(attention), Some((neighbours, position))) = (&self.local_attention, &context.attention) {
+            fused = attention.forward(&fused, neighbours, position)?;
         }
         let (nd, na) = (cfg.depths_m.len(), cfg.angles);
         let op = self.operation.forward(&fused)?.reshape((s, nd, cfg.operation_outputs(), na))?;
@@ -196,7 +212,8 @@ impl GraspModel {
             Some(v) => v.to_vec(),
             None => view_scores.argmax(1)?.to_vec1::<u32>()?.into_iter().map(|v| v as usize).collect(),
         };
-        let heads = self.operate(points, seeds, &chosen, &hidden)?;
+        let context = self.seed_context(points, seeds)?;
+        let heads = self.operate(points, seeds, &context, &chosen, &hidden)?;
         Ok(SeedHeads { graspable_logit, view_scores, ..heads })
     }
 
@@ -204,6 +221,14 @@ impl GraspModel {
     pub fn device(&self) -> &Device {
         &self.device
     }
+}
+
+/// What the heads need of a cloud's seeds whatever view they are grouped along: the grid the
+/// cylinders gather points from and, with local attention, each seed's neighbours (`[S * k]`
+/// indices) and their offsets encoded (`[S, k, C]`).
+pub struct SeedContext {
+    grid: PointGrid,
+    attention: Option<(Tensor, Tensor)>,
 }
 
 /// Each seed's `k` nearest seeds (itself first) and their offsets from it, `[S * k]` and
