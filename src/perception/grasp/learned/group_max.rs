@@ -4,7 +4,8 @@
 //! candle's reduction over a middle dimension walks the source with a stride per output
 //! element; the groups here are `k` consecutive rows of `C` values, so each output row is an
 //! element-wise maximum of `k` contiguous rows (measured on the cylinder MLP's `[1024, 16, 128]`
-//! on the 2-core machine: 2.7 ms a view with `max(1)`).
+//! on the 2-core machine: 1.7-1.9 ms with `max(1)`, 0.22-0.24 here; the update is written as a
+//! select so that it vectorises, as a conditional store it did not: 4.0 ms).
 
 use candle_core::backend::BackendStorage;
 use candle_core::{CpuStorage, CustomOp1, Layout, Result, Shape, Tensor};
@@ -36,9 +37,7 @@ impl CustomOp1 for GroupMax {
                 // candle's rule: a value replaces the running one when it is larger (a NaN
                 // never does, and a running NaN stays).
                 for (o, &v) in out.iter_mut().zip(row) {
-                    if *o < v {
-                        *o = v;
-                    }
+                    *o = if *o < v { v } else { *o };
                 }
             }
         }
