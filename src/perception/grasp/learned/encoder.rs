@@ -9,6 +9,7 @@ use candle_core::{Device, Module, Result, Tensor};
 use candle_nn::VarBuilder;
 
 use super::config::GraspNetConfig;
+use super::group_reduce::group_sum;
 use super::layers::{SharedMlp, TransformerBlock};
 use super::point_ops::{ball_query, farthest_point_sample, interpolation_weights};
 use crate::math::Vec3;
@@ -66,7 +67,7 @@ pub fn interpolate(known: &[Vec3], features: &Tensor, queries: &[Vec3]) -> Resul
     let gathered =
         features.index_select(&index_tensor(&idx, device)?, 0)?.reshape((queries.len(), IDW_NEIGHBOURS, c))?;
     let w = Tensor::from_vec(w, (queries.len(), IDW_NEIGHBOURS, 1), device)?;
-    gathered.broadcast_mul(&w)?.sum(1)
+    group_sum(&gathered.broadcast_mul(&w)?)
 }
 
 /// A ball grouping: each centre's neighbours' offsets over the radius `[M * k, 3]`.

@@ -6,7 +6,7 @@
 use candle_core::{D, Module, Result, Tensor};
 use candle_nn::{Linear, VarBuilder, linear};
 
-use super::group_max::group_max;
+use super::group_reduce::{group_max, group_sum};
 
 /// Linear layers with ReLU between them (and after the last when `relu_last`), applied to the
 /// last dimension: PointNet's shared MLP.
@@ -173,7 +173,7 @@ impl LocalAttention {
         let values = (self.v.forward(&h)?.index_select(neighbours, 0)?.reshape((s, k, c))? + position)?;
         let scores = (q.broadcast_mul(&keys)?.sum(D::Minus1)? / (c as f64).sqrt())?;
         let weights = candle_nn::ops::softmax(&scores, D::Minus1)?.unsqueeze(2)?;
-        let attended = values.broadcast_mul(&weights)?.sum(1)?;
+        let attended = group_sum(&values.broadcast_mul(&weights)?)?;
         x + self.out.forward(&attended)?
     }
 }

@@ -9,7 +9,7 @@ pub mod cylinder;
 pub mod data;
 pub mod detector;
 pub mod encoder;
-pub mod group_max;
+pub mod group_reduce;
 pub mod layers;
 pub mod loss;
 pub mod model;
