@@ -5,7 +5,7 @@
 //! A label grasp `(point p, view a, angle t, depth d)` puts the gripper's fingertips `d` past
 //! `p` along the approach `a` (so the tcp, 10 mm inside the fingertips, at `p + a (d - tip)`),
 //! closing along `c(t)`, the angle `t` in [0, pi) about `a`. The pads close on the surface
-//! samples inside their window ([`slab_extents_by`]); the grasp is re-centred between the two
+//! samples inside their window ([`slab_extents_by`](super::pads::slab_extents_by)); the grasp is re-centred between the two
 //! contacts and scored by the friction cone the contacts' exact face normals need
 //! ([`friction_code`]). Pruned, as GraspNet's zero scores: no contact, wider than the stroke,
 //! beyond the largest coefficient, or the opened gripper (the execution's clearance) cutting

@@ -59,7 +59,7 @@ pub struct GroundingConfig {
     pub decoder_layers: usize,
     /// Token vocabulary (the tokenizer's).
     pub vocab_size: usize,
-    /// Longest instruction in tokens, [CLS] and [SEP] included (default: 24).
+    /// Longest instruction in tokens, `[CLS]` and `[SEP]` included (default: 24).
     pub max_tokens: usize,
     /// Channels of the mask head's per-pixel features, at half the input resolution (default: 16).
     pub pixel_dim: usize,
