@@ -8,9 +8,11 @@
 //! 3. Candidates: sampled target points; closing directions along the normal, inside its
 //!    friction cone, and its horizontal part (the pinch across a top-down view); approach
 //!    directions around each closing axis, the most downward first; four depths.
-//! 4. Contacts: where the flat pads touch the cloud ([`slab_extents`](super::pads::slab_extents)): width, point support
-//!    between the pads, and the slope of the surface each pad meets ([`patch_slopes`](super::pads::patch_slopes), fitted
-//!    to the points nearest the pad) inside the friction cone.
+//! 4. Contacts: where the flat pads touch the cloud
+//!    ([`slab_extents`](super::pads::slab_extents)): width, point support between the pads,
+//!    and the slope of the surface each pad meets
+//!    ([`patch_slopes`](super::pads::patch_slopes), fitted to the points nearest the pad)
+//!    inside the friction cone.
 //! 5. Quality: cone margin, verticality of the approach, centring on the target, and how much
 //!    of the pads' length the target fills (pads down its side, not pinching its top).
 //! 6. Collision, model-free: no observed point inside the gripper's inflated boxes along the

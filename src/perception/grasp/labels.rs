@@ -5,13 +5,13 @@
 //! A label grasp `(point p, view a, angle t, depth d)` puts the gripper's fingertips `d` past
 //! `p` along the approach `a` (so the tcp, 10 mm inside the fingertips, at `p + a (d - tip)`),
 //! closing along `c(t)`, the angle `t` in [0, pi) about `a`. The pads close on the surface
-//! samples inside their window ([`slab_extents_by`](super::pads::slab_extents_by)); the grasp is re-centred between the two
-//! contacts and scored by the friction cone the contacts' exact face normals need
-//! ([`friction_code`]). Pruned, as GraspNet's zero scores: no contact, wider than the stroke,
-//! beyond the largest coefficient, or the opened gripper (the execution's clearance) cutting
-//! the object itself; views that come from inside the surface at the grasp point are not
-//! tried (their gripper body is in the object). Collisions with the table and other objects depend on the scene and are
-//! left to the evaluation.
+//! samples inside their window ([`slab_extents_by`](super::pads::slab_extents_by)); the grasp is
+//! re-centred between the two contacts and scored by the friction cone the contacts' exact
+//! face normals need ([`friction_code`]). Pruned, as GraspNet's zero scores: no contact, wider
+//! than the stroke, beyond the largest coefficient, or the opened gripper (the execution's
+//! clearance) cutting the object itself; views that come from inside the surface at the grasp
+//! point are not tried (their gripper body is in the object). Collisions with the table and
+//! other objects depend on the scene and are left to the evaluation.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
