@@ -165,6 +165,12 @@ pub struct GroundingTrainArgs {
     /// that cannot overfit a few dozen examples has a bug).
     #[arg(long)]
     pub train_limit: Option<usize>,
+    /// Start from a trained model instead of seeded weights: a model folder holding
+    /// `grounding-PRESET.safetensors`, its `.json` and `tokenizer.json` (e.g. `assets/models`).
+    /// Its configuration, tokenizer and classes are used (the data set's objects must be its
+    /// classes; `--dyt-gamma` does not apply). A work folder that holds a run resumes it.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
     /// CPU threads of candle's pools (default: 1; on the shared 2-core machine one thread
     /// trained 2-3 times as fast as two, see `main.rs`).
     #[arg(long, default_value_t = 1)]

@@ -1,6 +1,7 @@
-//! `graspbench train grounding [--preset dyt|prenorm|postnorm] [--minutes M] [--data DIR]`:
-//! trains the grounding model on the CPU (resuming its work folder), then writes the weights,
-//! their configuration and the tokenizer into the models folder.
+//! `graspbench train grounding [--preset dyt|prenorm|postnorm] [--minutes M] [--data DIR]
+//! [--init MODELS]`: trains the grounding model on the CPU (resuming its work folder; from a
+//! trained model's weights with `--init`), then writes the weights, their configuration and the
+//! tokenizer into the models folder.
 
 use std::path::Path;
 
@@ -40,6 +41,8 @@ struct Provenance {
     load_average_start: Option<f64>,
     /// See `load_average_start`.
     load_average_end: Option<f64>,
+    /// The model folder the run started from (`--init`), if not from seeded weights.
+    init: Option<String>,
     /// The harness version.
     harness_version: String,
 }
@@ -61,6 +64,7 @@ fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
     opts.lr = args.lr;
     opts.seed = args.seed;
     opts.train_limit = args.train_limit;
+    opts.init = args.init.clone();
     let mut cfg = crate::perception::grounding::GroundingConfig::preset(args.preset, 0, 0);
     cfg.dyt_gamma_init = args.dyt_gamma;
     opts.config = Some(cfg);
@@ -90,6 +94,7 @@ fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
         threads: args.threads,
         load_average_start: load_start,
         load_average_end: load_average(),
+        init: s.init.clone(),
         harness_version: env!("CARGO_PKG_VERSION").to_string(),
     };
     std::fs::write(args.out.join(format!("{stem}.provenance.json")), serde_json::to_string_pretty(&provenance)?)?;

@@ -477,3 +477,51 @@ fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one
     assert!(recs.iter().all(|r| r.failure != Some(graspbench::judge::FailureKind::Error)), "{recs:?}");
     assert_eq!(recs, run("c", "2"));
 }
+
+/// The tensors of a safetensors file, by name, as f32 values.
+fn weights_of(path: &Path) -> BTreeMap<String, Vec<f32>> {
+    candle_core::safetensors::load(path, &candle_core::Device::Cpu)
+        .unwrap()
+        .into_iter()
+        .map(|(name, t)| (name, t.flatten_all().unwrap().to_vec1::<f32>().unwrap()))
+        .collect()
+}
+
+#[test]
+fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = |name: &str| dir.path().join(name).display().to_string();
+    let o = graspbench(&["dataset", "grounding", "--out", &path("data"), "--size", "small"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A model of one step, then a run from it at a learning rate that moves nothing, and a run
+    // from seeded weights.
+    let data = path("data");
+    let train = |work: &str, out: &str, extra: &[&str]| {
+        let mut args = vec!["train", "grounding", "--data", &data, "--steps", "1", "--batch", "2"];
+        args.extend(["--train-limit", "4", "--work", work, "--out", out]);
+        args.extend(extra);
+        let o = graspbench(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    // (A large rate, so that its one warm-up step moves every weight well off the seeded ones.)
+    train(&path("w1"), &path("m1"), &["--lr", "0.1"]);
+    train(&path("w2"), &path("m2"), &["--init", &path("m1"), "--lr", "1e-30"]);
+    train(&path("w3"), &path("m3"), &["--seed", "2"]);
+    let weights = |m: &str| weights_of(&dir.path().join(m).join("grounding-dyt.safetensors"));
+    let (first, from_it, fresh) = (weights("m1"), weights("m2"), weights("m3"));
+    assert_eq!(first.keys().collect::<Vec<_>>(), from_it.keys().collect::<Vec<_>>());
+    let largest_change = |a: &BTreeMap<String, Vec<f32>>, b: &BTreeMap<String, Vec<f32>>| {
+        a.iter().flat_map(|(k, v)| v.iter().zip(&b[k]).map(|(x, y)| (x - y).abs())).fold(0.0f32, f32::max)
+    };
+    assert!(largest_change(&first, &from_it) < 1e-6, "the run from m1 moved off its weights");
+    assert!(largest_change(&first, &fresh) > 1e-2, "another seed gave the same weights");
+    let read = |p: &str| std::fs::read(dir.path().join(p)).unwrap();
+    assert_eq!(read("m2/tokenizer.json"), read("m1/tokenizer.json"));
+    let provenance: serde_json::Value = serde_json::from_slice(&read("m2/grounding-dyt.provenance.json")).unwrap();
+    assert_eq!(provenance["init"].as_str(), Some(path("m1").as_str()));
+    // A folder without a model is bad input: exit 2 naming the file.
+    let o =
+        graspbench(&["train", "grounding", "--data", &data, "--steps", "1", "--work", &path("w4"), "--init", &data]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("grounding-dyt.json"), "{}", stderr(&o));
+}

@@ -75,9 +75,23 @@ pub fn default_model_dir() -> PathBuf {
     }
 }
 
-impl Grounder {
-    /// Loads `DIR/grounding-PRESET.safetensors`, its `.json` and `DIR/tokenizer.json`.
-    pub fn load(dir: &Path, preset: NormPreset) -> anyhow::Result<Self> {
+/// A trained model's files in a model folder: `DIR/grounding-PRESET.json` (read), the weights
+/// `DIR/grounding-PRESET.safetensors` and the tokenizer `DIR/tokenizer.json`.
+pub struct ModelFolder {
+    /// The configuration and classes.
+    pub meta: ModelFile,
+    /// Where the configuration was read.
+    pub meta_path: PathBuf,
+    /// The weights.
+    pub weights: PathBuf,
+    /// The tokenizer.
+    pub tokenizer: PathBuf,
+}
+
+impl ModelFolder {
+    /// Reads the folder's configuration for `preset`; the weights and tokenizer are named, not
+    /// read.
+    pub fn read(dir: &Path, preset: NormPreset) -> anyhow::Result<Self> {
         let weights = weights_path(dir, preset);
         let meta_path = weights.with_extension("json");
         let meta: ModelFile =
@@ -85,11 +99,21 @@ impl Grounder {
                 format!("reading {} (`graspbench train grounding` writes it)", meta_path.display())
             })?)
             .with_context(|| meta_path.display().to_string())?;
-        let tensors = candle_core::safetensors::load(&weights, &Device::Cpu)
+        Ok(Self { meta, meta_path, weights, tokenizer: dir.join("tokenizer.json") })
+    }
+}
+
+impl Grounder {
+    /// Loads `DIR/grounding-PRESET.safetensors`, its `.json` and `DIR/tokenizer.json`.
+    pub fn load(dir: &Path, preset: NormPreset) -> anyhow::Result<Self> {
+        let folder = ModelFolder::read(dir, preset)?;
+        let weights = &folder.weights;
+        let tensors = candle_core::safetensors::load(weights, &Device::Cpu)
             .with_context(|| format!("reading {}", weights.display()))?;
         let vb = VarBuilder::from_tensors(tensors, DType::F32, &Device::Cpu);
-        let model = GroundingModel::load(vb, &meta.config).with_context(|| format!("loading {}", weights.display()))?;
-        let tokenizer = TextTokenizer::load(&dir.join("tokenizer.json"), meta.config.max_tokens)?;
+        let config = &folder.meta.config;
+        let model = GroundingModel::load(vb, config).with_context(|| format!("loading {}", weights.display()))?;
+        let tokenizer = TextTokenizer::load(&folder.tokenizer, config.max_tokens)?;
         Ok(Self { model, tokenizer })
     }
 

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use super::batch::{ClassMap, make_batch};
 use super::config::{GroundingConfig, NormPreset};
 use super::eval::evaluate;
+use super::grounder::ModelFolder;
 use super::loss::{LossWeights, TERM_NAMES, losses};
 use super::model::GroundingModel;
 use super::optimizer::{AdamW, AdamWSettings};
@@ -56,6 +57,10 @@ pub struct TrainOptions {
     pub config: Option<GroundingConfig>,
     /// Train on the first N expressions only (a diagnostic: can the model overfit them?).
     pub train_limit: Option<usize>,
+    /// Start from a trained model (a model folder: [`ModelFolder`]) instead of seeded weights:
+    /// its configuration, tokenizer and classes are used (the data set's objects must be its
+    /// classes). Applies to a fresh run; a work folder that holds one resumes it.
+    pub init: Option<PathBuf>,
 }
 
 impl TrainOptions {
@@ -76,6 +81,7 @@ impl TrainOptions {
             eval_limit: 256,
             config: None,
             train_limit: None,
+            init: None,
         }
     }
 }
@@ -109,6 +115,9 @@ pub struct TrainState {
     pub data: String,
     /// Whether the run is finished.
     pub done: bool,
+    /// The model folder the run started from (`--init`), if not from seeded weights.
+    #[serde(default)]
+    pub init: Option<String>,
 }
 
 /// The learning rate at `progress` (0..1) after `step` steps.
@@ -200,19 +209,42 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
     let dev = Device::Cpu;
     std::fs::create_dir_all(&opts.work).with_context(|| opts.work.display().to_string())?;
     let files = WorkFiles::in_dir(&opts.work);
-    let tokenizer_path = opts.data.join("tokenizer.json");
+    let init = opts.init.as_deref().map(|dir| ModelFolder::read(dir, opts.preset)).transpose()?;
+    // A model started from keeps its tokenizer (its embedding rows are that tokenizer's ids).
+    let tokenizer_path = init.as_ref().map_or_else(|| opts.data.join("tokenizer.json"), |f| f.tokenizer.clone());
     let train = GroundingSplit::load(&opts.data.join("train"))?;
     anyhow::ensure!(!train.expressions.is_empty(), "{}: the training split has no expressions", opts.data.display());
     let test_a = GroundingSplit::load(&opts.data.join("testA")).ok();
     let classes = class_map(&train);
     std::fs::write(&files.classes, serde_json::to_string_pretty(&classes.names)?)?;
     let probe = TextTokenizer::load(&tokenizer_path, 64)?;
-    let mut cfg = match &opts.config {
-        Some(c) => c.clone(),
-        None => GroundingConfig::preset(opts.preset, probe.vocab_size(), classes.len()),
+    let mut cfg = match (&init, &opts.config) {
+        (Some(f), _) => {
+            anyhow::ensure!(
+                f.meta.classes == classes.names,
+                "{}: field `classes`: the model's {} classes are not the {} objects of {} (expected the same \
+                 names in the same order)",
+                f.meta_path.display(),
+                f.meta.classes.len(),
+                classes.len(),
+                opts.data.join("train").display()
+            );
+            anyhow::ensure!(
+                f.meta.config.vocab_size == probe.vocab_size(),
+                "{}: field `config.vocab_size`: {}, but its tokenizer {} has {} pieces",
+                f.meta_path.display(),
+                f.meta.config.vocab_size,
+                f.tokenizer.display(),
+                probe.vocab_size()
+            );
+            f.meta.config.clone()
+        }
+        (None, Some(c)) => c.clone(),
+        (None, None) => GroundingConfig::preset(opts.preset, probe.vocab_size(), classes.len()),
     };
     cfg.vocab_size = probe.vocab_size();
     cfg.aux_classes = classes.len();
+    let init_name = opts.init.as_ref().map(|d| d.display().to_string());
     let tokenizer = TextTokenizer::load(&tokenizer_path, cfg.max_tokens)?;
     let manifest = std::fs::read_to_string(opts.data.join("manifest.json")).unwrap_or_default();
     let data_id = serde_json::from_str::<serde_json::Value>(&manifest)
@@ -223,7 +255,8 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
     let vb = SeededVarMap::builder(&vars, opts.seed, &dev);
     let model = GroundingModel::load(vb, &cfg)?;
     let mut optimizer = AdamW::new(&vars, AdamWSettings::default())?;
-    let mut state = if files.state.exists() && files.checkpoint.exists() {
+    let resuming = files.state.exists() && files.checkpoint.exists();
+    let mut state = if resuming {
         let state: TrainState = serde_json::from_str(&std::fs::read_to_string(&files.state)?)
             .with_context(|| format!("reading {}", files.state.display()))?;
         anyhow::ensure!(
@@ -234,6 +267,13 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         let mut vars_mut = vars.clone();
         vars_mut.load(&files.checkpoint).with_context(|| files.checkpoint.display().to_string())?;
         optimizer.load(&files.optimizer, state.step)?;
+        if init_name.is_some() && state.init != init_name {
+            eprintln!(
+                "resuming {}: --init applies to a fresh run only (this one started from {})",
+                opts.work.display(),
+                state.init.as_deref().unwrap_or("seeded weights")
+            );
+        }
         eprintln!("resuming {} at step {} ({:.0} s trained)", opts.work.display(), state.step, state.elapsed_s);
         let mut state = state;
         // A time-budgeted run resumed with a larger budget goes on (the learning rate then
@@ -262,8 +302,13 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
             seed: opts.seed,
             data: data_id,
             done: false,
+            init: init_name,
         }
     };
+    if !resuming && let Some(f) = &init {
+        let mut vars_mut = vars.clone();
+        vars_mut.load(&f.weights).with_context(|| format!("loading {}", f.weights.display()))?;
+    }
     let n = opts.train_limit.unwrap_or(usize::MAX).min(train.expressions.len());
     let mut order = epoch_order(state.seed, state.epoch, n);
     let weights = LossWeights::default();
