@@ -92,6 +92,10 @@ pub struct GroundingDatasetArgs {
     /// The tokenizer's vocabulary size.
     #[arg(long, default_value_t = 2000)]
     pub vocab: usize,
+    /// The probability with which each object of a training image is drawn in another colour
+    /// of the palette, its colour words changed with it (testA and testB never are).
+    #[arg(long, default_value_t = 0.0)]
+    pub recolour: f32,
 }
 
 /// Which rendered grasp scenes: how many, seen from how many views, from which seed.

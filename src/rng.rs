@@ -30,6 +30,8 @@ pub enum Stream {
     Distractors = 7,
     /// A trained model's initial weights.
     Initialisation = 8,
+    /// Which objects of a training image are drawn in another colour, and in which.
+    Recolour = 9,
 }
 
 /// Mixes the scenario seed and the trial index into a 64-bit trial seed (SplitMix64 finaliser).

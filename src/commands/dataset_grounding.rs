@@ -1,4 +1,4 @@
-//! `graspbench dataset grounding --out DIR [--seed S] [--size small|full]`: renders the
+//! `graspbench dataset grounding --out DIR [--seed S] [--size small|full] [--recolour P]`: renders the
 //! RoboRefIt-like grounding data set and trains the tokenizer on its training expressions.
 
 use std::time::Instant;
@@ -12,7 +12,7 @@ use crate::perception::grounding::tokenizer::{read_word_list, train_tokenizer};
 pub fn run(args: &GroundingDatasetArgs) -> anyhow::Result<()> {
     let start = Instant::now();
     let harness = Harness::load(&args.scenario, Some(args.seed))?;
-    let manifest = generate(&harness, &args.out, args.seed, args.size)?;
+    let manifest = generate(&harness, &args.out, args.seed, args.size, args.recolour)?;
     let train = GroundingSplit::load(&args.out.join("train"))?;
     let sentences: Vec<String> = train.expressions.iter().map(|e| e.text.clone()).collect();
     let words = read_word_list(&args.words)?;

@@ -13,6 +13,7 @@ use rand::RngExt;
 use rayon::prelude::*;
 
 use super::expressions::{ObjectView, draw_expressions};
+use super::recolour::recolour;
 use super::store::{ExpressionRecord, ImageObject, Manifest, SceneRecord, SplitCounts, SplitWriter};
 use crate::assets::Split;
 use crate::execution::ArmDriver;
@@ -112,36 +113,18 @@ struct Generated {
     expressions: Vec<ExpressionRecord>,
 }
 
-/// Generates every split into `out` and writes the manifest; prints progress to stderr.
-pub fn generate(harness: &Harness, out: &Path, seed: u64, size: DatasetSize) -> anyhow::Result<Manifest> {
-    let catalog = &harness.catalog;
-    let seen: Vec<String> = catalog
-        .objects()
-        .iter()
-        .filter(|o| matches!(o.split, Split::Paper | Split::Train) && harness.assets.contains_key(&o.name))
-        .map(|o| o.name.clone())
-        .collect();
-    let held_out: Vec<String> = catalog
-        .objects()
-        .iter()
-        .filter(|o| matches!(o.split, Split::Similar | Split::Novel) && harness.assets.contains_key(&o.name))
-        .map(|o| o.name.clone())
-        .collect();
-    anyhow::ensure!(seen.len() >= 8, "the data-set scenario needs at least 8 seen objects, has {}", seen.len());
-    anyhow::ensure!(!held_out.is_empty(), "the data-set scenario has no held-out (similar or novel) objects");
-    let plan_objects: BTreeMap<String, PlanObject> = harness
-        .assets
-        .iter()
-        .map(|(name, a)| {
-            let spec = catalog.get(name).expect("scenario objects are in the catalogue");
-            let footprint_radius_m =
-                a.visual.positions.iter().map(|p| (p.x * p.x + p.y * p.y).sqrt()).fold(0.0, f32::max);
-            (
-                name.clone(),
-                PlanObject { footprint_radius_m, names: spec.names.clone(), colour_words: spec.colour_words.clone() },
-            )
-        })
-        .collect();
+/// Generates every split into `out` and writes the manifest; prints progress to stderr. Each
+/// object of a training image is drawn in another colour with probability `recolour` (0 for
+/// none; the test splits never are): see [`super::recolour`].
+pub fn generate(
+    harness: &Harness,
+    out: &Path,
+    seed: u64,
+    size: DatasetSize,
+    recolour: f32,
+) -> anyhow::Result<Manifest> {
+    anyhow::ensure!((0.0..=1.0).contains(&recolour), "--recolour: expected a probability in 0..=1, got {recolour}");
+    let source = SceneSource::new(harness)?;
     let mut splits = Vec::new();
     for split in DataSplit::ALL {
         let start = Instant::now();
@@ -154,12 +137,11 @@ pub fn generate(harness: &Harness, out: &Path, seed: u64, size: DatasetSize) -> 
                 .map(|i| {
                     generate_scene(
                         harness,
-                        &plan_objects,
-                        &seen,
-                        &held_out,
+                        &source,
                         seed,
                         split,
                         split.index_offset() + i as u64,
+                        if split == DataSplit::Train { recolour } else { 0.0 },
                     )
                 })
                 .collect();
@@ -188,6 +170,7 @@ pub fn generate(harness: &Harness, out: &Path, seed: u64, size: DatasetSize) -> 
         width: INPUT_WIDTH,
         height: INPUT_HEIGHT,
         splits,
+        recolour,
         version: env!("CARGO_PKG_VERSION").into(),
     };
     let path = out.join("manifest.json");
@@ -211,14 +194,58 @@ fn draw_names(rng: &mut TrialRng, pool: &[String], k: usize) -> Vec<String> {
     all[..k.min(all.len())].iter().map(|s| (*s).clone()).collect()
 }
 
+/// What every scene draws from: the seen and the held-out objects and their planning data.
+struct SceneSource {
+    plan_objects: BTreeMap<String, PlanObject>,
+    seen: Vec<String>,
+    held_out: Vec<String>,
+}
+
+impl SceneSource {
+    fn new(harness: &Harness) -> anyhow::Result<Self> {
+        let catalog = &harness.catalog;
+        let seen: Vec<String> = catalog
+            .objects()
+            .iter()
+            .filter(|o| matches!(o.split, Split::Paper | Split::Train) && harness.assets.contains_key(&o.name))
+            .map(|o| o.name.clone())
+            .collect();
+        let held_out: Vec<String> = catalog
+            .objects()
+            .iter()
+            .filter(|o| matches!(o.split, Split::Similar | Split::Novel) && harness.assets.contains_key(&o.name))
+            .map(|o| o.name.clone())
+            .collect();
+        anyhow::ensure!(seen.len() >= 8, "the data-set scenario needs at least 8 seen objects, has {}", seen.len());
+        anyhow::ensure!(!held_out.is_empty(), "the data-set scenario has no held-out (similar or novel) objects");
+        let plan_objects: BTreeMap<String, PlanObject> = harness
+            .assets
+            .iter()
+            .map(|(name, a)| {
+                let spec = catalog.get(name).expect("scenario objects are in the catalogue");
+                let footprint_radius_m =
+                    a.visual.positions.iter().map(|p| (p.x * p.x + p.y * p.y).sqrt()).fold(0.0, f32::max);
+                (
+                    name.clone(),
+                    PlanObject {
+                        footprint_radius_m,
+                        names: spec.names.clone(),
+                        colour_words: spec.colour_words.clone(),
+                    },
+                )
+            })
+            .collect();
+        Ok(Self { plan_objects, seen, held_out })
+    }
+}
+
 fn generate_scene(
     harness: &Harness,
-    plan_objects: &BTreeMap<String, PlanObject>,
-    seen: &[String],
-    held_out: &[String],
+    source: &SceneSource,
     seed: u64,
     split: DataSplit,
     scene_index: u64,
+    recolour_rate: f32,
 ) -> anyhow::Result<Generated> {
     let s = &harness.scenario.scenario;
     const ATTEMPTS: u64 = 8;
@@ -228,17 +255,17 @@ fn generate_scene(
         let mut rng = trial_rng(seed, index, Stream::Dataset);
         let count = rng.random_range(3..=8usize);
         let names = match split {
-            DataSplit::Train | DataSplit::TestA => draw_names(&mut rng, seen, count),
+            DataSplit::Train | DataSplit::TestA => draw_names(&mut rng, &source.seen, count),
             DataSplit::TestB => {
-                let k = rng.random_range(1..=3usize.min(count - 1)).min(held_out.len());
-                let mut names = draw_names(&mut rng, held_out, k);
-                names.extend(draw_names(&mut rng, seen, count - k));
+                let k = rng.random_range(1..=3usize.min(count - 1)).min(source.held_out.len());
+                let mut names = draw_names(&mut rng, &source.held_out, k);
+                names.extend(draw_names(&mut rng, &source.seen, count - k));
                 names
             }
         };
         let Ok(placements) = place(
             &harness.scenario,
-            plan_objects,
+            &source.plan_objects,
             &names,
             false,
             image_right_axis(&harness.scenario),
@@ -297,6 +324,27 @@ fn generate_scene(
             let table = &mut view.items[0].material;
             table.rgb = vary_table_colour(table.rgb, &mut look);
         }
+        // Colour words of each object, and the palette colour of those drawn in another.
+        let mut colour_words: Vec<Vec<String>> = scene
+            .objects
+            .iter()
+            .map(|o| harness.catalog.get(&o.asset.name).expect("in the catalogue").colour_words.clone())
+            .collect();
+        let mut recoloured: Vec<Option<String>> = vec![None; scene.objects.len()];
+        if recolour_rate > 0.0 {
+            let mut paint = trial_rng(seed, index, Stream::Recolour);
+            for k in 0..scene.objects.len() {
+                if paint.random_range(0.0..1.0f32) < recolour_rate {
+                    // The objects follow the table in render_scene's items.
+                    let item = &mut view.items[k + 1];
+                    debug_assert_eq!(item.instance_id, scene.objects[k].instance_id);
+                    let (material, words, word) = recolour(item.material, &colour_words[k], &mut paint);
+                    item.material = material;
+                    colour_words[k] = words;
+                    recoloured[k] = Some(word.to_string());
+                }
+            }
+        }
         let mut noise_rng = trial_rng(seed, index, Stream::SensorNoise);
         let frame = Renderer::new().capture(&view, &camera, &s.camera.noise, &mut noise_rng);
 
@@ -308,7 +356,8 @@ fn generate_scene(
             .objects
             .iter()
             .zip(&stats)
-            .map(|(o, st)| {
+            .zip(recoloured)
+            .map(|((o, st), recoloured)| {
                 let spec = harness.catalog.get(&o.asset.name).expect("in the catalogue");
                 ImageObject {
                     name: spec.name.clone(),
@@ -317,6 +366,7 @@ fn generate_scene(
                     pixels: st.pixels,
                     box_px: st.box_px,
                     centroid_px: st.centroid_px,
+                    recoloured,
                 }
             })
             .collect();
@@ -329,7 +379,7 @@ fn generate_scene(
                 let spec = harness.catalog.get(&objects[k].name).expect("in the catalogue");
                 ObjectView {
                     names: spec.names.clone(),
-                    colours: spec.colour_words.clone(),
+                    colours: colour_words[k].clone(),
                     centroid_px: objects[k].centroid_px,
                 }
             })
@@ -459,4 +509,49 @@ fn label(frame: &Frame, ids: &[u16]) -> anyhow::Result<(Vec<u8>, Vec<ObjectStats
         })
         .collect();
     Ok((seg, stats))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dataset::grounding::ExpressionKind;
+
+    #[test]
+    fn a_recoloured_scene_changes_only_object_colours_and_their_words() {
+        let harness = Harness::load(Path::new("scenarios/grounding-data.toml"), Some(7)).unwrap();
+        let source = SceneSource::new(&harness).unwrap();
+        let mut colour_expressions = 0;
+        for scene_index in 0..3 {
+            let plain = generate_scene(&harness, &source, 7, DataSplit::Train, scene_index, 0.0).unwrap();
+            let painted = generate_scene(&harness, &source, 7, DataSplit::Train, scene_index, 1.0).unwrap();
+            // The same scene, segmentation and boxes; every object drawn in a new colour.
+            assert_eq!(plain.seg, painted.seg);
+            for (a, b) in plain.scene.objects.iter().zip(&painted.scene.objects) {
+                assert_eq!((&a.name, a.box_px, a.pixels), (&b.name, b.box_px, b.pixels));
+                assert!(a.recoloured.is_none() && b.recoloured.is_some());
+            }
+            // The table is drawn as before; each visible object is not (a can only in its label
+            // band, which may be a third of what the camera sees of it).
+            let pixel = |rgb: &[u8], i: usize| [rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]];
+            let background: Vec<usize> = (0..plain.seg.len()).filter(|&i| plain.seg[i] == 0).collect();
+            let same = background.iter().filter(|&&i| pixel(&plain.rgb, i) == pixel(&painted.rgb, i)).count();
+            assert!(same as f64 > 0.95 * background.len() as f64, "{same} of {} background pixels", background.len());
+            for (k, o) in plain.scene.objects.iter().enumerate().filter(|(_, o)| o.pixels >= 30) {
+                let own: Vec<usize> = (0..plain.seg.len()).filter(|&i| plain.seg[i] as usize == k + 1).collect();
+                let changed = own.iter().filter(|&&i| pixel(&plain.rgb, i) != pixel(&painted.rgb, i)).count();
+                assert!(changed * 5 > own.len(), "{}: {changed} of {} pixels changed", o.name, own.len());
+            }
+            // A colour expression names the colour the target is drawn in.
+            for e in painted
+                .expressions
+                .iter()
+                .filter(|e| matches!(e.kind, ExpressionKind::Colour | ExpressionKind::ColourName))
+            {
+                let word = painted.scene.objects[e.target].recoloured.clone().unwrap();
+                assert!(e.text.split_whitespace().any(|w| w == word) || e.text.contains("white"), "{}: {word}", e.text);
+                colour_expressions += 1;
+            }
+        }
+        assert!(colour_expressions > 0, "no colour expression drawn to check");
+    }
 }

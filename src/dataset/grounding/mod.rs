@@ -2,6 +2,7 @@
 
 pub mod expressions;
 pub mod generate;
+pub mod recolour;
 pub mod store;
 
 pub use expressions::{Expression, ExpressionKind, ObjectView};

@@ -29,6 +29,10 @@ pub struct ImageObject {
     pub box_px: [f32; 4],
     /// Centroid of its visible pixels, (column, row) in input pixels.
     pub centroid_px: [f32; 2],
+    /// The palette colour it is drawn in when it is not drawn in its own (`dataset grounding
+    /// --recolour`); its expressions use that colour's word.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recoloured: Option<String>,
 }
 
 /// One image's record.
@@ -85,6 +89,10 @@ pub struct Manifest {
     pub height: usize,
     /// The splits in order: train, testA, testB.
     pub splits: Vec<(String, SplitCounts)>,
+    /// The probability with which an object of a training image is drawn in another colour
+    /// (0 for data sets written before the option).
+    #[serde(default)]
+    pub recolour: f32,
     /// The harness version that wrote it.
     pub version: String,
 }
