@@ -318,6 +318,15 @@ pub struct GraspTrainArgs {
     /// The label cache.
     #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
     pub labels: PathBuf,
+    /// Start a fresh work folder from this model folder's weights (`config.json`,
+    /// `model.safetensors`; its config must be this run's) instead of seeded ones.
+    #[arg(long, value_name = "DIR")]
+    pub init: Option<PathBuf>,
+    /// Draw the training scenes' objects at each of these scales (comma-separated; labels of
+    /// each rescaled object are computed once and cached): scale augmentation, which gives the
+    /// width head pinches narrower than the seen objects offer.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub scales: Vec<f32>,
 }
 
 /// Arguments of `graspbench view`.

@@ -26,7 +26,7 @@ use crate::perception::grasp::learned::detector::model_files;
 use crate::perception::grasp::learned::model::GraspModel;
 use crate::perception::grasp::learned::targets::GraspTable;
 use crate::perception::grasp::learned::train::{
-    DEFAULT_SCENES, DEFAULT_VIEWS_PER_SCENE, RunBudget, TrainRun, TrainSettings, WorkFiles, train,
+    DEFAULT_SCENES, DEFAULT_VIEWS_PER_SCENE, RunBudget, RunOrigin, TrainRun, TrainSettings, WorkFiles, train_from,
 };
 use crate::robot::Robot;
 
@@ -38,6 +38,11 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
     anyhow::ensure!(args.batch > 0, "--batch must be positive");
     anyhow::ensure!(args.scenes > 0 && args.views > 0, "--scenes and --views must be positive");
     anyhow::ensure!(
+        !args.scales.is_empty() && args.scales.iter().all(|s| s.is_finite() && *s > 0.0),
+        "--scales: expected positive scales, got {:?}",
+        args.scales
+    );
+    anyhow::ensure!(
         args.seed != crate::perception::grasp::eval::DEFAULT_SEED,
         "--seed {} is the evaluation scenes' seed: train on other scenes",
         args.seed
@@ -47,7 +52,9 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
     let gripper = GripperModel::from_robot(&robot);
     let cache = LabelCache::new(&args.labels);
     let data =
-        SplitData::load(&catalog, EvalSplit::Seen, &gripper, &LabelParams::default(), &cache, &|m| eprintln!("{m}"))?;
+        SplitData::load_at(&catalog, EvalSplit::Seen, &args.scales, &gripper, &LabelParams::default(), &cache, &|m| {
+            eprintln!("{m}")
+        })?;
     let tables: Vec<Arc<GraspTable>> = data.labels.par_iter().map(|l| Arc::new(GraspTable::new(l))).collect();
     eprintln!("label tables of {} objects ({:.1} s)", tables.len(), start.elapsed().as_secs_f64());
     let surfaces: Vec<Vec<Vec3>> = data.objects.par_iter().map(|o| object_surface(&o.asset)).collect();
@@ -74,7 +81,8 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // The step this run started after (a resumed run's speed counts its own steps only).
     let mut first: Option<usize> = None;
-    let (_, varmap, state) = train(&cfg, &settings, &views, &args.work, budget, &mut |step, terms| {
+    let origin = RunOrigin { init: args.init.clone(), object_scales: args.scales.clone() };
+    let (_, varmap, state) = train_from(&cfg, &settings, &views, &args.work, budget, &origin, &mut |step, terms| {
         let done = step - *first.get_or_insert(step - 1);
         if step % 10 == 0 {
             eprintln!(
@@ -172,7 +180,7 @@ fn model_card(
 fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &GraspTrainArgs) -> String {
     let command = |run: &TrainRun| {
         format!(
-            "`graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}{} --work W`",
+            "`graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}{}{}{} --work W`",
             run.scenes.unwrap_or(DEFAULT_SCENES),
             run.views_per_scene.unwrap_or(DEFAULT_VIEWS_PER_SCENE),
             run.steps,
@@ -181,6 +189,13 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
             args.seed,
             if args.ablation { " --ablation" } else { "" },
             if run.vertical_view { "" } else { " --plain-views" },
+            match &run.object_scales {
+                Some(s) if s.as_slice() != [1.0] => {
+                    format!(" --scales {}", s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","))
+                }
+                _ => String::new(),
+            },
+            run.init.as_ref().map(|d| format!(" --init {d}")).unwrap_or_default(),
         )
     };
     let mut out = String::from(":");
@@ -238,6 +253,8 @@ mod tests {
             vertical_view: false,
             scenes: None,
             views_per_scene: None,
+            init: None,
+            object_scales: None,
         };
         let settings = TrainSettings { steps: 900, batch: 2, lr: 1e-3, seed: 7, checkpoint_every: 25 };
         let mut state = TrainState {
@@ -259,6 +276,11 @@ mod tests {
         assert!(text.contains("--steps 900 --batch 2 --lr 0.001 --seed 7 --work W"), "{text}");
         assert!(text.contains("steps 600-900: `graspbench train grasp --scenes 160 --views 4"), "{text}");
         assert!(text.contains("steps 0-600: `graspbench train grasp --scenes 80 --views 4"), "{text}");
+        // A run started from a model on rescaled objects says both.
+        state.runs[0].init = Some("assets/models/grasp".into());
+        state.runs[0].object_scales = Some(vec![0.5, 0.75, 1.0]);
+        let text = made_by(&state, &args);
+        assert!(text.contains("--plain-views --scales 0.5,0.75,1 --init assets/models/grasp --work W"), "{text}");
         // A state resumed from an older version's checkpoint: the first 600 steps are unknown.
         state.runs.remove(0);
         let text = made_by(&state, &args);

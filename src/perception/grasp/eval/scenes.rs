@@ -46,6 +46,14 @@ impl EvalSplit {
         }
     }
 
+    /// The scales its objects are drawn at: 1 for `seen`, [`VARIANT_SCALES`] for the others.
+    pub fn default_scales(self) -> &'static [f32] {
+        match self {
+            EvalSplit::Seen => &[1.0],
+            EvalSplit::Similar | EvalSplit::Novel => &VARIANT_SCALES,
+        }
+    }
+
     fn code(self) -> u64 {
         match self {
             EvalSplit::Seen => 1,
@@ -72,11 +80,20 @@ pub struct SplitObject {
 
 /// The objects of a split.
 pub fn split_objects(catalog: &Catalog, split: EvalSplit) -> Result<Vec<SplitObject>, InputError> {
-    let (tags, scales): (&[Split], &[f32]) = match split {
-        EvalSplit::Seen => (&[Split::Paper, Split::Train], &[1.0]),
-        EvalSplit::Similar => (&[Split::Similar], &VARIANT_SCALES),
-        EvalSplit::Novel => (&[Split::Novel], &VARIANT_SCALES),
+    split_objects_at(catalog, split, split.default_scales())
+}
+
+/// The objects of a split, each at every one of `scales` (the training scenes' scale
+/// augmentation: `train grasp --scales`).
+pub fn split_objects_at(catalog: &Catalog, split: EvalSplit, scales: &[f32]) -> Result<Vec<SplitObject>, InputError> {
+    let tags: &[Split] = match split {
+        EvalSplit::Seen => &[Split::Paper, Split::Train],
+        EvalSplit::Similar => &[Split::Similar],
+        EvalSplit::Novel => &[Split::Novel],
     };
+    if let Some(bad) = scales.iter().find(|s| !(s.is_finite() && **s > 0.0)) {
+        return Err(InputError::new(catalog.path(), "scales", format!("a scale must be positive, got {bad}")));
+    }
     let mut out = Vec::new();
     for spec in catalog.objects().iter().filter(|o| tags.contains(&o.split)) {
         let meshes = catalog.load_object(&spec.name)?;

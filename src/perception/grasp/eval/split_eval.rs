@@ -10,7 +10,9 @@ use serde::Serialize;
 use super::ap::{ApScores, PrecisionTable, average_precision};
 use super::evaluate::{EvalObject, EvalSettings, EvalView, Grade};
 use super::methods::{EvalMethod, run_method};
-use super::scenes::{EvalSplit, GraspScene, SceneSettings, SplitObject, build_grasp_scene, scene_key, split_objects};
+use super::scenes::{
+    EvalSplit, GraspScene, SceneSettings, SplitObject, build_grasp_scene, scene_key, split_objects_at,
+};
 use crate::assets::Catalog;
 use crate::math::Vec3;
 use crate::perception::grasp::gripper_model::GripperModel;
@@ -54,7 +56,20 @@ impl SplitData {
         cache: &LabelCache,
         progress: &(dyn Fn(&str) + Sync),
     ) -> anyhow::Result<Self> {
-        let objects = split_objects(catalog, split)?;
+        Self::load_at(catalog, split, split.default_scales(), gripper, params, cache, progress)
+    }
+
+    /// [`SplitData::load`] with the split's objects at each of `scales`.
+    pub fn load_at(
+        catalog: &Catalog,
+        split: EvalSplit,
+        scales: &[f32],
+        gripper: &GripperModel,
+        params: &LabelParams,
+        cache: &LabelCache,
+        progress: &(dyn Fn(&str) + Sync),
+    ) -> anyhow::Result<Self> {
+        let objects = split_objects_at(catalog, split, scales)?;
         let labels: Vec<anyhow::Result<ObjectLabels>> = objects
             .par_iter()
             .map(|o| {

@@ -267,3 +267,49 @@ fn cached_targets_read_back_equal_and_a_cache_for_other_targets_is_ignored() {
     assert!(matches!(load(&path, &other, &[synthetic_view()]), Err(CacheError::OtherKey(_))));
     assert!(matches!(load(&dir.path().join("none.bin"), &other, &fresh), Err(CacheError::Missing)));
 }
+
+#[test]
+fn a_run_with_init_starts_from_the_models_weights_and_refuses_another_config() {
+    use super::detector::model_files;
+    use super::train::{RunOrigin, train_from};
+    let cfg = tiny();
+    let views = vec![synthetic_view()];
+    let get = |m: &candle_nn::VarMap| {
+        let data = m.data().lock().unwrap();
+        let mut names: Vec<_> = data.keys().cloned().collect();
+        names.sort();
+        names.iter().map(|n| data[n].as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect::<Vec<_>>()
+    };
+    // A model trained two steps, written as a model folder.
+    let settings = TrainSettings { steps: 2, batch: 1, lr: 1e-2, seed: 8, checkpoint_every: 2 };
+    let work = tempfile::tempdir().unwrap();
+    let (_, trained, _) = train(&cfg, &settings, &views, work.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
+    let folder = tempfile::tempdir().unwrap();
+    let (config_path, weights_path) = model_files(folder.path());
+    trained.save(&weights_path).unwrap();
+    std::fs::write(&config_path, serde_json::to_string(&cfg).unwrap()).unwrap();
+    // One step from it at a rate that moves nothing keeps its weights, not the seeded ones.
+    let still = TrainSettings { steps: 1, lr: 1e-30, seed: 9, ..settings.clone() };
+    let origin = RunOrigin { init: Some(folder.path().to_path_buf()), object_scales: vec![0.5, 1.0] };
+    let fresh = tempfile::tempdir().unwrap();
+    let (_, started, state) =
+        train_from(&cfg, &still, &views, fresh.path(), RunBudget::default(), &origin, &mut |_, _| {}).unwrap();
+    let largest = get(&trained)
+        .iter()
+        .zip(get(&started))
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()).collect::<Vec<_>>())
+        .fold(0.0f32, f32::max);
+    assert!(largest < 1e-6, "moved {largest} off the model's weights");
+    let (_, seeded) = GraspModel::fresh(&cfg, 9).unwrap();
+    assert_ne!(get(&seeded), get(&started));
+    assert_eq!(state.runs[0].init.as_deref(), Some(folder.path().display().to_string().as_str()));
+    assert_eq!(state.runs[0].object_scales.as_deref(), Some(&[0.5, 1.0][..]));
+    // The ablation's config is not the model's: bad input naming its config file.
+    let other = GraspNetConfig { ablation: true, ..cfg.clone() };
+    let elsewhere = tempfile::tempdir().unwrap();
+    let err = train_from(&other, &still, &views, elsewhere.path(), RunBudget::default(), &origin, &mut |_, _| {})
+        .err()
+        .unwrap();
+    let input = err.downcast_ref::<crate::error::InputError>().expect("an input error");
+    assert_eq!(input.file, config_path);
+}

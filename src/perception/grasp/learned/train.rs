@@ -19,6 +19,7 @@ use super::data::{TrainView, make_sample};
 use super::loss::{LossTerms, LossWeights, grasp_loss, segmentation_loss, zero};
 use super::model::GraspModel;
 use super::target_cache::{self, CacheError, CacheKey};
+use crate::error::InputError;
 use crate::rng::{Stream, trial_rng};
 
 /// How to train.
@@ -88,6 +89,26 @@ pub struct TrainRun {
     /// See `scenes`.
     #[serde(default)]
     pub views_per_scene: Option<usize>,
+    /// The model folder whose weights a fresh training started from (`train grasp --init`;
+    /// `None`: seeded weights, or a resumed run).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<String>,
+    /// The scales its training objects were drawn at (`train grasp --scales`; `None` in the
+    /// states written before the option: 1 only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub object_scales: Option<Vec<f32>>,
+}
+
+/// Where a run's weights and training objects come from, for a fresh work folder and its
+/// record ([`TrainRun`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunOrigin {
+    /// A model folder ([`super::detector::model_files`]) to start a fresh training from instead
+    /// of seeded weights; its configuration must be the run's. Ignored when the work folder
+    /// holds a checkpoint (that is resumed).
+    pub init: Option<PathBuf>,
+    /// The scales of the training objects, recorded in the run (empty: not recorded).
+    pub object_scales: Vec<f32>,
 }
 
 /// `train grasp`'s default training scenes.
@@ -208,6 +229,19 @@ pub fn train(
     budget: RunBudget,
     progress: &mut dyn FnMut(usize, &LossTerms),
 ) -> anyhow::Result<(GraspModel, VarMap, TrainState)> {
+    train_from(cfg, settings, views, work, budget, &RunOrigin::default(), progress)
+}
+
+/// [`train`], a fresh work folder starting from `origin.init`'s weights when it is given.
+pub fn train_from(
+    cfg: &GraspNetConfig,
+    settings: &TrainSettings,
+    views: &[TrainView],
+    work: &Path,
+    budget: RunBudget,
+    origin: &RunOrigin,
+    progress: &mut dyn FnMut(usize, &LossTerms),
+) -> anyhow::Result<(GraspModel, VarMap, TrainState)> {
     anyhow::ensure!(!views.is_empty(), "no training views");
     std::fs::create_dir_all(work).with_context(|| format!("creating {}", work.display()))?;
     let files = WorkFiles { dir: work.to_path_buf() };
@@ -234,6 +268,26 @@ pub fn train(
         state.runs = saved.runs;
         truncate_curve(&files.losses(), saved.step)?;
     }
+    let init = match &origin.init {
+        Some(dir) if !files.state().exists() => {
+            let (config_path, weights) = super::detector::model_files(dir);
+            let text = std::fs::read_to_string(&config_path)
+                .map_err(|e| InputError::new(&config_path, "", format!("cannot read the model to start from: {e}")))?;
+            let theirs: GraspNetConfig = serde_json::from_str(&text)
+                .map_err(|e| InputError::new(&config_path, "", format!("expected a grasp model config: {e}")))?;
+            if theirs != *cfg {
+                return Err(InputError::new(
+                    &config_path,
+                    "",
+                    "the model's config differs from this run's (--ablation and --plain-views must match it)",
+                )
+                .into());
+            }
+            varmap.load(&weights).with_context(|| format!("loading {}", weights.display()))?;
+            Some(dir.display().to_string())
+        }
+        _ => None,
+    };
     // The targets an earlier run computed (a file for other targets is rewritten).
     let key = CacheKey::of(views, settings.seed, cfg);
     let cached = match target_cache::load(&files.targets(), &key, views) {
@@ -261,6 +315,8 @@ pub fn train(
             vertical_view: cfg.vertical_view,
             scenes: Some(scene_count),
             views_per_scene: Some(views.len() / scene_count.max(1)),
+            init,
+            object_scales: (!origin.object_scales.is_empty()).then(|| origin.object_scales.clone()),
         });
     }
     let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(files.losses())?;
