@@ -248,7 +248,11 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
     let tokenizer = TextTokenizer::load(&tokenizer_path, cfg.max_tokens)?;
     let manifest = std::fs::read_to_string(opts.data.join("manifest.json")).unwrap_or_default();
     let data_id = serde_json::from_str::<serde_json::Value>(&manifest)
-        .map(|m| format!("seed {} size {}", m["seed"], m["size"].as_str().unwrap_or("?")))
+        .map(|m| {
+            let recolour = m["recolour"].as_f64().filter(|&p| p > 0.0);
+            let recolour = recolour.map(|p| format!(" recolour {p}")).unwrap_or_default();
+            format!("seed {} size {}{recolour}", m["seed"], m["size"].as_str().unwrap_or("?"))
+        })
         .unwrap_or_else(|_| "unknown".into());
 
     let vars = VarMap::new();
