@@ -204,18 +204,17 @@ struct SceneSource {
 impl SceneSource {
     fn new(harness: &Harness) -> anyhow::Result<Self> {
         let catalog = &harness.catalog;
-        let seen: Vec<String> = catalog
-            .objects()
-            .iter()
-            .filter(|o| matches!(o.split, Split::Paper | Split::Train) && harness.assets.contains_key(&o.name))
-            .map(|o| o.name.clone())
-            .collect();
-        let held_out: Vec<String> = catalog
-            .objects()
-            .iter()
-            .filter(|o| matches!(o.split, Split::Similar | Split::Novel) && harness.assets.contains_key(&o.name))
-            .map(|o| o.name.clone())
-            .collect();
+        // The scenario's objects of the catalogue splits `splits`.
+        let names_in = |splits: &[Split]| -> Vec<String> {
+            catalog
+                .objects()
+                .iter()
+                .filter(|o| splits.contains(&o.split) && harness.assets.contains_key(&o.name))
+                .map(|o| o.name.clone())
+                .collect()
+        };
+        let seen = names_in(&[Split::Paper, Split::Train]);
+        let held_out = names_in(&[Split::Similar, Split::Novel]);
         anyhow::ensure!(seen.len() >= 8, "the data-set scenario needs at least 8 seen objects, has {}", seen.len());
         anyhow::ensure!(!held_out.is_empty(), "the data-set scenario has no held-out (similar or novel) objects");
         let plan_objects: BTreeMap<String, PlanObject> = harness

@@ -180,6 +180,14 @@ fn saved_and_loaded_weights_give_identical_outputs() {
     assert_ne!(out(&model), out(&other));
 }
 
+/// Every weight of a var map, in the order of the sorted names.
+fn weights_of(m: &candle_nn::VarMap) -> Vec<Vec<f32>> {
+    let data = m.data().lock().unwrap();
+    let mut names: Vec<_> = data.keys().cloned().collect();
+    names.sort();
+    names.iter().map(|n| data[n].as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect()
+}
+
 #[test]
 fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
     let cfg = tiny();
@@ -205,13 +213,7 @@ fn a_resumed_training_run_ends_where_an_uninterrupted_one_does() {
     // A run with nothing left to do adds no record.
     let (_, _, again) = train(&cfg, &settings, &views, split.path(), RunBudget::default(), &mut |_, _| {}).unwrap();
     assert_eq!(again.runs.len(), 2);
-    let get = |m: &candle_nn::VarMap| {
-        let data = m.data().lock().unwrap();
-        let mut names: Vec<_> = data.keys().cloned().collect();
-        names.sort();
-        names.iter().map(|n| data[n].as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect::<Vec<_>>()
-    };
-    assert_eq!(get(&a), get(&b));
+    assert_eq!(weights_of(&a), weights_of(&b));
 }
 
 #[test]
@@ -274,12 +276,6 @@ fn a_run_with_init_starts_from_the_models_weights_and_refuses_another_config() {
     use super::train::{RunOrigin, train_from};
     let cfg = tiny();
     let views = vec![synthetic_view()];
-    let get = |m: &candle_nn::VarMap| {
-        let data = m.data().lock().unwrap();
-        let mut names: Vec<_> = data.keys().cloned().collect();
-        names.sort();
-        names.iter().map(|n| data[n].as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap()).collect::<Vec<_>>()
-    };
     // A model trained two steps, written as a model folder.
     let settings = TrainSettings { steps: 2, batch: 1, lr: 1e-2, seed: 8, checkpoint_every: 2 };
     let work = tempfile::tempdir().unwrap();
@@ -294,14 +290,14 @@ fn a_run_with_init_starts_from_the_models_weights_and_refuses_another_config() {
     let fresh = tempfile::tempdir().unwrap();
     let (_, started, state) =
         train_from(&cfg, &still, &views, fresh.path(), RunBudget::default(), &origin, &mut |_, _| {}).unwrap();
-    let largest = get(&trained)
+    let largest = weights_of(&trained)
         .iter()
-        .zip(get(&started))
+        .zip(weights_of(&started))
         .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()).collect::<Vec<_>>())
         .fold(0.0f32, f32::max);
     assert!(largest < 1e-6, "moved {largest} off the model's weights");
     let (_, seeded) = GraspModel::fresh(&cfg, 9).unwrap();
-    assert_ne!(get(&seeded), get(&started));
+    assert_ne!(weights_of(&seeded), weights_of(&started));
     assert_eq!(state.runs[0].init.as_deref(), Some(folder.path().display().to_string().as_str()));
     assert_eq!(state.runs[0].object_scales.as_deref(), Some(&[0.5, 1.0][..]));
     // The ablation's config is not the model's: bad input naming its config file.
