@@ -327,6 +327,11 @@ pub struct GraspTrainArgs {
     /// width head pinches narrower than the seen objects offer.
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub scales: Vec<f32>,
+    /// How often the training scenes draw the objects of each of `--scales`, relative to the
+    /// others (comma-separated, one per scale; default: equally), e.g. `--scales 0.5,0.75,1
+    /// --scale-weights 1,1,2` for half the objects at full size.
+    #[arg(long, value_delimiter = ',')]
+    pub scale_weights: Vec<f32>,
 }
 
 /// Arguments of `graspbench view`.

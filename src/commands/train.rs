@@ -43,6 +43,14 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
         args.scales
     );
     anyhow::ensure!(
+        args.scale_weights.is_empty()
+            || (args.scale_weights.len() == args.scales.len()
+                && args.scale_weights.iter().all(|w| w.is_finite() && *w > 0.0)),
+        "--scale-weights: expected one positive weight for each of the {} scales of --scales, got {:?}",
+        args.scales.len(),
+        args.scale_weights
+    );
+    anyhow::ensure!(
         args.seed != crate::perception::grasp::eval::DEFAULT_SEED,
         "--seed {} is the evaluation scenes' seed: train on other scenes",
         args.seed
@@ -51,10 +59,16 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
     let robot = Robot::load(Path::new(DEFAULT_ROBOT_SETUP))?;
     let gripper = GripperModel::from_robot(&robot);
     let cache = LabelCache::new(&args.labels);
-    let data =
+    let mut data =
         SplitData::load_at(&catalog, EvalSplit::Seen, &args.scales, &gripper, &LabelParams::default(), &cache, &|m| {
             eprintln!("{m}")
         })?;
+    if !args.scale_weights.is_empty() {
+        for object in &mut data.objects {
+            let k = args.scales.iter().position(|&s| s == object.scale).expect("an object of each scale");
+            object.draw_weight = args.scale_weights[k];
+        }
+    }
     let tables: Vec<Arc<GraspTable>> = data.labels.par_iter().map(|l| Arc::new(GraspTable::new(l))).collect();
     eprintln!("label tables of {} objects ({:.1} s)", tables.len(), start.elapsed().as_secs_f64());
     let surfaces: Vec<Vec<Vec3>> = data.objects.par_iter().map(|o| object_surface(&o.asset)).collect();
@@ -81,7 +95,11 @@ pub fn run_grasp(args: &GraspTrainArgs) -> anyhow::Result<()> {
     let t0 = Instant::now();
     // The step this run started after (a resumed run's speed counts its own steps only).
     let mut first: Option<usize> = None;
-    let origin = RunOrigin { init: args.init.clone(), object_scales: args.scales.clone() };
+    let origin = RunOrigin {
+        init: args.init.clone(),
+        object_scales: args.scales.clone(),
+        scale_weights: args.scale_weights.clone(),
+    };
     let (_, varmap, state) = train_from(&cfg, &settings, &views, &args.work, budget, &origin, &mut |step, terms| {
         let done = step - *first.get_or_insert(step - 1);
         if step % 10 == 0 {
@@ -180,7 +198,7 @@ fn model_card(
 fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &GraspTrainArgs) -> String {
     let command = |run: &TrainRun| {
         format!(
-            "`graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}{}{}{} --work W`",
+            "`graspbench train grasp --scenes {} --views {} --steps {} --batch {} --lr {} --seed {}{}{}{}{}{} --work W`",
             run.scenes.unwrap_or(DEFAULT_SCENES),
             run.views_per_scene.unwrap_or(DEFAULT_VIEWS_PER_SCENE),
             run.steps,
@@ -194,6 +212,11 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
                     format!(" --scales {}", s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","))
                 }
                 _ => String::new(),
+            },
+            match &run.scale_weights {
+                Some(w) =>
+                    format!(" --scale-weights {}", w.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")),
+                None => String::new(),
             },
             run.init.as_ref().map(|d| format!(" --init {d}")).unwrap_or_default(),
         )
@@ -255,6 +278,7 @@ mod tests {
             views_per_scene: None,
             init: None,
             object_scales: None,
+            scale_weights: None,
         };
         let settings = TrainSettings { steps: 900, batch: 2, lr: 1e-3, seed: 7, checkpoint_every: 25 };
         let mut state = TrainState {
@@ -281,6 +305,12 @@ mod tests {
         state.runs[0].object_scales = Some(vec![0.5, 0.75, 1.0]);
         let text = made_by(&state, &args);
         assert!(text.contains("--plain-views --scales 0.5,0.75,1 --init assets/models/grasp --work W"), "{text}");
+        state.runs[0].scale_weights = Some(vec![1.0, 1.0, 2.0]);
+        let text = made_by(&state, &args);
+        assert!(
+            text.contains("--scales 0.5,0.75,1 --scale-weights 1,1,2 --init assets/models/grasp --work W"),
+            "{text}"
+        );
         // A state resumed from an older version's checkpoint: the first 600 steps are unknown.
         state.runs.remove(0);
         let text = made_by(&state, &args);

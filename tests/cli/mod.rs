@@ -479,6 +479,19 @@ fn learned_grasps_run_trials_with_a_model_and_exit_2_naming_the_file_without_one
 }
 
 /// The tensors of a safetensors file, by name, as f32 values.
+#[test]
+fn train_grasp_refuses_scale_weights_that_do_not_match_the_scales() {
+    for weights in ["1", "1,0", "1,nan"] {
+        let o = graspbench(&["train", "grasp", "--scales", "0.5,1", "--scale-weights", weights, "--steps", "1"]);
+        assert_eq!(o.status.code(), Some(2), "{weights}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--scale-weights: expected one positive weight for each of the 2 scales"),
+            "{}",
+            stderr(&o)
+        );
+    }
+}
+
 fn weights_of(path: &Path) -> BTreeMap<String, Vec<f32>> {
     candle_core::safetensors::load(path, &candle_core::Device::Cpu)
         .unwrap()

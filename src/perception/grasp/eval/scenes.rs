@@ -76,6 +76,9 @@ pub struct SplitObject {
     pub base: String,
     /// Its scale.
     pub scale: f32,
+    /// How often a `seen` scene draws it, relative to the split's other objects (1 for all:
+    /// uniformly; `train grasp --scale-weights` weights the training scales).
+    pub draw_weight: f32,
 }
 
 /// The objects of a split.
@@ -112,6 +115,7 @@ pub fn split_objects_at(catalog: &Catalog, split: EvalSplit, scales: &[f32]) -> 
                 }),
                 base: spec.name.clone(),
                 scale,
+                draw_weight: 1.0,
             });
         }
     }
@@ -179,12 +183,9 @@ pub fn build_grasp_scene(
 ) -> GraspScene {
     let key = scene_key(split, index);
     let mut rng = trial_rng(seed, key, Stream::Placement);
-    let mut members: Vec<usize> = (0..objects.len()).collect();
-    // A random order (and for `seen`, a random subset of 8-12).
-    for i in 0..members.len() {
-        let j = rng.random_range(i..members.len());
-        members.swap(i, j);
-    }
+    let weights: Vec<f32> = objects.iter().map(|o| o.draw_weight).collect();
+    let mut members = random_order(&weights, &mut rng);
+    // For `seen`, a random subset of 8-12.
     if split == EvalSplit::Seen {
         let n = rng.random_range(settings.min_objects..=settings.max_objects).min(members.len());
         members.truncate(n);
@@ -209,6 +210,29 @@ pub fn build_grasp_scene(
     let scene = scene.expect("at least one attempt");
     let cameras = scene_cameras(&scene, seed, key, settings.views);
     GraspScene { split, index, scene, members, cameras }
+}
+
+/// Indices `0..weights.len()` in a random order: uniform (a Fisher-Yates shuffle) when every
+/// weight is the same, else weighted: ordered by exponential keys `-ln(u) / weight`
+/// (Efraimidis and Spirakis), so that a prefix is a weighted draw without replacement.
+fn random_order(weights: &[f32], rng: &mut TrialRng) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..weights.len()).collect();
+    if weights.windows(2).all(|w| w[0] == w[1]) {
+        for i in 0..order.len() {
+            let j = rng.random_range(i..order.len());
+            order.swap(i, j);
+        }
+        return order;
+    }
+    let keys: Vec<f64> = weights
+        .iter()
+        .map(|&w| {
+            let u: f64 = rng.random();
+            -(1.0 - u).ln() / f64::from(w)
+        })
+        .collect();
+    order.sort_by(|&a, &b| keys[a].total_cmp(&keys[b]));
+    order
 }
 
 /// The objects in random poses above the region, each clear of those dropped before it.
@@ -277,4 +301,43 @@ fn scene_cameras(scene: &Scene, seed: u64, key: u64, views: usize) -> Vec<Camera
             config.camera(Camera::optical_look_at(eye, look, Vec3::Z)).expect("the default camera is valid")
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_weights_shuffle_as_before_whatever_their_value() {
+        // The evaluation scenes (all weights 1) must draw what they drew before weights existed.
+        let mut rng = trial_rng(5, 17, Stream::Placement);
+        let mut expected: Vec<usize> = (0..14).collect();
+        for i in 0..expected.len() {
+            let j = rng.random_range(i..expected.len());
+            expected.swap(i, j);
+        }
+        for w in [1.0, 2.5] {
+            let mut rng = trial_rng(5, 17, Stream::Placement);
+            assert_eq!(random_order(&[w; 14], &mut rng), expected);
+        }
+    }
+
+    #[test]
+    fn weighted_order_draws_heavy_objects_first_in_proportion() {
+        // 12 objects, the last 4 weighted 2: a draw of one object picks one of them with
+        // probability 8 / 16; every order is a permutation.
+        let weights: Vec<f32> = (0..12).map(|i| if i >= 8 { 2.0 } else { 1.0 }).collect();
+        let draws = 4000;
+        let mut heavy_first = 0;
+        for k in 0..draws {
+            let mut rng = trial_rng(9, k, Stream::Placement);
+            let order = random_order(&weights, &mut rng);
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..12).collect::<Vec<_>>());
+            heavy_first += usize::from(order[0] >= 8);
+        }
+        let share = heavy_first as f64 / draws as f64;
+        assert!((share - 0.5).abs() < 0.03, "heavy first in {share}");
+    }
 }

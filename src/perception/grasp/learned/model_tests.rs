@@ -286,7 +286,8 @@ fn a_run_with_init_starts_from_the_models_weights_and_refuses_another_config() {
     std::fs::write(&config_path, serde_json::to_string(&cfg).unwrap()).unwrap();
     // One step from it at a rate that moves nothing keeps its weights, not the seeded ones.
     let still = TrainSettings { steps: 1, lr: 1e-30, seed: 9, ..settings.clone() };
-    let origin = RunOrigin { init: Some(folder.path().to_path_buf()), object_scales: vec![0.5, 1.0] };
+    let origin =
+        RunOrigin { init: Some(folder.path().to_path_buf()), object_scales: vec![0.5, 1.0], scale_weights: vec![] };
     let fresh = tempfile::tempdir().unwrap();
     let (_, started, state) =
         train_from(&cfg, &still, &views, fresh.path(), RunBudget::default(), &origin, &mut |_, _| {}).unwrap();

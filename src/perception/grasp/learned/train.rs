@@ -97,6 +97,10 @@ pub struct TrainRun {
     /// states written before the option: 1 only).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object_scales: Option<Vec<f32>>,
+    /// How often the training scenes drew each of `object_scales` relative to the others
+    /// (`train grasp --scale-weights`; `None`: equally).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale_weights: Option<Vec<f32>>,
 }
 
 /// Where a run's weights and training objects come from, for a fresh work folder and its
@@ -109,6 +113,8 @@ pub struct RunOrigin {
     pub init: Option<PathBuf>,
     /// The scales of the training objects, recorded in the run (empty: not recorded).
     pub object_scales: Vec<f32>,
+    /// Their draw weights, recorded in the run (empty: equal).
+    pub scale_weights: Vec<f32>,
 }
 
 /// `train grasp`'s default training scenes.
@@ -317,6 +323,7 @@ pub fn train_from(
             views_per_scene: Some(views.len() / scene_count.max(1)),
             init,
             object_scales: (!origin.object_scales.is_empty()).then(|| origin.object_scales.clone()),
+            scale_weights: (!origin.scale_weights.is_empty()).then(|| origin.scale_weights.clone()),
         });
     }
     let mut curve = std::fs::OpenOptions::new().create(true).append(true).open(files.losses())?;
