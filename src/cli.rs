@@ -319,7 +319,9 @@ pub struct GraspTrainArgs {
     #[arg(long, default_value = crate::perception::grasp::label_store::DEFAULT_LABEL_DIR)]
     pub labels: PathBuf,
     /// Start a fresh work folder from this model folder's weights (`config.json`,
-    /// `model.safetensors`; its config must be this run's) instead of seeded ones.
+    /// `model.safetensors`; its config must be this run's) instead of seeded ones. An
+    /// `--ablation` run may start from the full model of its config: local attention and the
+    /// smaller cylinders are knocked out, every other weight kept (`learned/knock_out.rs`).
     #[arg(long, value_name = "DIR")]
     pub init: Option<PathBuf>,
     /// Draw the training scenes' objects at each of these scales (comma-separated; labels of

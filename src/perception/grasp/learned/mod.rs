@@ -10,6 +10,7 @@ pub mod data;
 pub mod detector;
 pub mod encoder;
 pub mod group_reduce;
+pub mod knock_out;
 pub mod layers;
 pub mod loss;
 pub mod model;

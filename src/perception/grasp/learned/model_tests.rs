@@ -301,12 +301,60 @@ fn a_run_with_init_starts_from_the_models_weights_and_refuses_another_config() {
     assert_ne!(weights_of(&seeded), weights_of(&started));
     assert_eq!(state.runs[0].init.as_deref(), Some(folder.path().display().to_string().as_str()));
     assert_eq!(state.runs[0].object_scales.as_deref(), Some(&[0.5, 1.0][..]));
-    // The ablation's config is not the model's: bad input naming its config file.
-    let other = GraspNetConfig { ablation: true, ..cfg.clone() };
+    // A config that differs otherwise is not the model's: bad input naming its config file.
+    let other = GraspNetConfig { seeds: cfg.seeds * 2, ..cfg.clone() };
     let elsewhere = tempfile::tempdir().unwrap();
     let err = train_from(&other, &still, &views, elsewhere.path(), RunBudget::default(), &origin, &mut |_, _| {})
         .err()
         .unwrap();
     let input = err.downcast_ref::<crate::error::InputError>().expect("an input error");
     assert_eq!(input.file, config_path);
+}
+
+#[test]
+fn an_ablation_started_from_the_full_model_keeps_its_weights_but_the_knocked_out_ones() {
+    use super::detector::model_files;
+    use super::train::{RunOrigin, train_from};
+    let cfg = tiny();
+    let (_, full) = GraspModel::fresh(&cfg, 3).unwrap();
+    let folder = tempfile::tempdir().unwrap();
+    let (config_path, weights_path) = model_files(folder.path());
+    full.save(&weights_path).unwrap();
+    std::fs::write(&config_path, serde_json::to_string(&cfg).unwrap()).unwrap();
+    let ablation = GraspNetConfig { ablation: true, ..cfg.clone() };
+    let still = TrainSettings { steps: 1, batch: 1, lr: 1e-30, seed: 9, checkpoint_every: 1 };
+    let origin = RunOrigin { init: Some(folder.path().to_path_buf()), ..RunOrigin::default() };
+    let work = tempfile::tempdir().unwrap();
+    let views = vec![synthetic_view()];
+    let (_, started, _) =
+        train_from(&ablation, &still, &views, work.path(), RunBudget::default(), &origin, &mut |_, _| {}).unwrap();
+    let full_vars = full.data().lock().unwrap();
+    let started_vars = started.data().lock().unwrap();
+    let largest_gap = |a: &candle_core::Tensor, b: &candle_core::Tensor| {
+        let (a, b) =
+            (a.flatten_all().unwrap().to_vec1::<f32>().unwrap(), b.flatten_all().unwrap().to_vec1::<f32>().unwrap());
+        assert_eq!(a.len(), b.len());
+        a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max)
+    };
+    assert!(started_vars.keys().all(|k| !k.starts_with("local_attention")));
+    for (name, var) in started_vars.iter() {
+        let source = full_vars[name].as_tensor();
+        let expected = if name == "scale_fusion.weight" {
+            // The largest cylinder's block of the stacked features: the last `width` columns.
+            let scales = cfg.cylinder_scales().len();
+            source.narrow(1, (scales - 1) * cfg.width, cfg.width).unwrap()
+        } else {
+            source.clone()
+        };
+        assert!(largest_gap(var.as_tensor(), &expected) < 1e-6, "{name} moved off the full model's");
+    }
+    // The other way (a full model from an ablation) is refused: local attention has no weights.
+    let (_, ablated) = GraspModel::fresh(&ablation, 3).unwrap();
+    ablated.save(&weights_path).unwrap();
+    std::fs::write(&config_path, serde_json::to_string(&ablation).unwrap()).unwrap();
+    let elsewhere = tempfile::tempdir().unwrap();
+    let err = train_from(&cfg, &still, &views, elsewhere.path(), RunBudget::default(), &origin, &mut |_, _| {})
+        .err()
+        .unwrap();
+    assert_eq!(err.downcast_ref::<crate::error::InputError>().expect("an input error").file, config_path);
 }

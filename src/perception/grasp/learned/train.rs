@@ -281,15 +281,21 @@ pub fn train_from(
                 .map_err(|e| InputError::new(&config_path, "", format!("cannot read the model to start from: {e}")))?;
             let theirs: GraspNetConfig = serde_json::from_str(&text)
                 .map_err(|e| InputError::new(&config_path, "", format!("expected a grasp model config: {e}")))?;
-            if theirs != *cfg {
+            if super::knock_out::is_knock_out_of(cfg, &theirs) {
+                // An ablation from the full model: its modules knocked out, the rest kept.
+                super::knock_out::load_knocked_out(&varmap, &theirs, &weights)
+                    .with_context(|| format!("loading {} into the ablation", weights.display()))?;
+            } else if theirs != *cfg {
                 return Err(InputError::new(
                     &config_path,
                     "",
-                    "the model's config differs from this run's (--ablation and --plain-views must match it)",
+                    "the model's config differs from this run's (it must be the run's, or for --ablation the \
+                     full model's; --plain-views must match it)",
                 )
                 .into());
+            } else {
+                varmap.load(&weights).with_context(|| format!("loading {}", weights.display()))?;
             }
-            varmap.load(&weights).with_context(|| format!("loading {}", weights.display()))?;
             Some(dir.display().to_string())
         }
         _ => None,
