@@ -136,9 +136,10 @@ pub struct GroundingTrainArgs {
     #[arg(long, value_enum, default_value = "dyt")]
     pub preset: crate::perception::grounding::NormPreset,
     /// Wall-time budget, minutes (the learning rate decays over it; a resumed run counts its
-    /// earlier time).
-    #[arg(long, default_value_t = 55.0)]
-    pub minutes: f64,
+    /// earlier time, keeps its budget without this flag and may only enlarge it; default 55
+    /// for a fresh run).
+    #[arg(long)]
+    pub minutes: Option<f64>,
     /// Train a fixed number of steps instead of a time budget.
     #[arg(long)]
     pub steps: Option<usize>,

@@ -52,13 +52,23 @@ fn load_average() -> Option<f64> {
     std::fs::read_to_string("/proc/loadavg").ok()?.split_whitespace().next()?.parse().ok()
 }
 
+/// `train grounding`'s budget for a fresh run without `--minutes`.
+const DEFAULT_MINUTES: f64 = 55.0;
+
 fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
     let work = args
         .work
         .clone()
         .unwrap_or_else(|| std::path::PathBuf::from("results/train").join(format!("grounding-{}", args.preset.name())));
     let mut opts = TrainOptions::new(args.preset, args.data.clone(), work.clone());
-    opts.minutes = if args.steps.is_some() { None } else { Some(args.minutes) };
+    // Without --minutes a run in progress keeps its own budget; a fresh one gets 55 minutes.
+    let resuming = crate::perception::grounding::train::WorkFiles::in_dir(&work).holds_a_run();
+    opts.minutes = match (args.steps, args.minutes) {
+        (Some(_), _) => None,
+        (None, Some(m)) => Some(m),
+        (None, None) if resuming => None,
+        (None, None) => Some(DEFAULT_MINUTES),
+    };
     opts.steps = args.steps;
     opts.batch = args.batch;
     opts.lr = args.lr;

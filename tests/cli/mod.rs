@@ -537,4 +537,20 @@ fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
         graspbench(&["train", "grounding", "--data", &data, "--steps", "1", "--work", &path("w4"), "--init", &data]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("grounding-dyt.json"), "{}", stderr(&o));
+    // A time-budgeted run resumed with a smaller budget is refused, naming the state file;
+    // without --minutes it keeps its own budget.
+    let budgeted = |minutes: &[&str]| {
+        let args = ["train", "grounding", "--data", &data, "--batch", "2", "--train-limit", "4"];
+        graspbench(&[&args[..], minutes, &["--work", &path("w5"), "--out", &path("m5")]].concat())
+    };
+    assert!(budgeted(&["--minutes", "0.002"]).status.success());
+    let o = budgeted(&["--minutes", "0.001"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("state.json: the run's budget is 0.002 minutes and --minutes 0.001 is less"),
+        "{}",
+        stderr(&o)
+    );
+    let o = budgeted(&[]);
+    assert!(o.status.success(), "{}", stderr(&o));
 }

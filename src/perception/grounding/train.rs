@@ -176,6 +176,11 @@ impl WorkFiles {
             classes: dir.join("classes.json"),
         }
     }
+
+    /// Whether the folder holds a run to resume (its state and a checkpoint).
+    pub fn holds_a_run(&self) -> bool {
+        self.state.exists() && self.checkpoint.exists()
+    }
 }
 
 /// A trained model in memory.
@@ -259,7 +264,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
     let vb = SeededVarMap::builder(&vars, opts.seed, &dev);
     let model = GroundingModel::load(vb, &cfg)?;
     let mut optimizer = AdamW::new(&vars, AdamWSettings::default())?;
-    let resuming = files.state.exists() && files.checkpoint.exists();
+    let resuming = files.holds_a_run();
     let mut state = if resuming {
         let state: TrainState = serde_json::from_str(&std::fs::read_to_string(&files.state)?)
             .with_context(|| format!("reading {}", files.state.display()))?;
@@ -280,6 +285,20 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         }
         eprintln!("resuming {} at step {} ({:.0} s trained)", opts.work.display(), state.step, state.elapsed_s);
         let mut state = state;
+        // A smaller budget would jump the learning rate down the schedule: refused, not ignored.
+        if state.total_steps.is_none()
+            && opts.steps.is_none()
+            && let (Some(minutes), Some(budget_s)) = (opts.minutes, state.budget_s)
+            && minutes * 60.0 < budget_s
+        {
+            anyhow::bail!(
+                "{}: the run's budget is {} minutes and --minutes {minutes} is less (a resumed run's budget can only \
+                 grow): pass --minutes {} or more, or another --work folder",
+                files.state.display(),
+                budget_s / 60.0,
+                budget_s / 60.0
+            );
+        }
         // A time-budgeted run resumed with a larger budget goes on (the learning rate then
         // follows the new budget's schedule from the time already trained: a warm restart).
         if state.total_steps.is_none()
