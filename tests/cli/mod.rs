@@ -553,4 +553,10 @@ fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
     );
     let o = budgeted(&[]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // A run started from a model of another configuration resumes with its --init only.
+    train(&path("w6"), &path("m6"), &["--dyt-gamma", "2"]);
+    train(&path("w7"), &path("m7"), &["--init", &path("m6")]);
+    let o = graspbench(&["train", "grounding", "--data", &data, "--steps", "2", "--work", &path("w7")]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&format!("pass --init {} again", path("m6"))), "{}", stderr(&o));
 }

@@ -268,11 +268,20 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
     let mut state = if resuming {
         let state: TrainState = serde_json::from_str(&std::fs::read_to_string(&files.state)?)
             .with_context(|| format!("reading {}", files.state.display()))?;
-        anyhow::ensure!(
-            state.config == cfg,
-            "{} was written for another model configuration: remove the folder to start afresh",
-            files.state.display()
-        );
+        if state.config != cfg {
+            match (&state.init, &init_name) {
+                // The configuration of a run started with --init is the initial model's.
+                (Some(from), None) => anyhow::bail!(
+                    "{}: this run started from --init {from}, whose model configuration it has: pass --init {from} \
+                     again to resume it",
+                    files.state.display()
+                ),
+                _ => anyhow::bail!(
+                    "{} was written for another model configuration: remove the folder to start afresh",
+                    files.state.display()
+                ),
+            }
+        }
         let mut vars_mut = vars.clone();
         vars_mut.load(&files.checkpoint).with_context(|| files.checkpoint.display().to_string())?;
         optimizer.load(&files.optimizer, state.step)?;
