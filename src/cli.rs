@@ -170,6 +170,11 @@ pub struct GroundingTrainArgs {
     /// that cannot overfit a few dozen examples has a bug).
     #[arg(long)]
     pub train_limit: Option<usize>,
+    /// List every ordinal expression ("the second can from the left") this many times an
+    /// epoch instead of once: oversampling the one kind the model barely learns. A run in
+    /// progress keeps the value it started with.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    pub ordinal_repeats: u32,
     /// Start from a trained model instead of seeded weights: a model folder holding
     /// `grounding-PRESET.safetensors`, its `.json` and `tokenizer.json` (e.g. `assets/models`).
     /// Its configuration, tokenizer and classes are used (the data set's objects must be its

@@ -74,6 +74,7 @@ fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
     opts.lr = args.lr;
     opts.seed = args.seed;
     opts.train_limit = args.train_limit;
+    opts.ordinal_repeats = args.ordinal_repeats as usize;
     opts.init = args.init.clone();
     let mut cfg = crate::perception::grounding::GroundingConfig::preset(args.preset, 0, 0);
     cfg.dyt_gamma_init = args.dyt_gamma;

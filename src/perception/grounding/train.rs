@@ -22,7 +22,7 @@ use super::model::GroundingModel;
 use super::optimizer::{AdamW, AdamWSettings};
 use super::seeded_init::SeededVarMap;
 use super::tokenizer::TextTokenizer;
-use crate::dataset::grounding::GroundingSplit;
+use crate::dataset::grounding::{ExpressionKind, GroundingSplit};
 use crate::rng::{Stream, trial_rng};
 
 /// How to train.
@@ -61,6 +61,9 @@ pub struct TrainOptions {
     /// its configuration, tokenizer and classes are used (the data set's objects must be its
     /// classes). Applies to a fresh run; a work folder that holds one resumes it.
     pub init: Option<PathBuf>,
+    /// How many times each epoch lists every ordinal expression ("the second can from the
+    /// left"), the one kind the model barely learns (1: once, like the rest).
+    pub ordinal_repeats: usize,
 }
 
 impl TrainOptions {
@@ -82,6 +85,7 @@ impl TrainOptions {
             config: None,
             train_limit: None,
             init: None,
+            ordinal_repeats: 1,
         }
     }
 }
@@ -118,6 +122,13 @@ pub struct TrainState {
     /// The model folder the run started from (`--init`), if not from seeded weights.
     #[serde(default)]
     pub init: Option<String>,
+    /// [`TrainOptions::ordinal_repeats`] (1 in the states written before it).
+    #[serde(default = "once")]
+    pub ordinal_repeats: usize,
+}
+
+fn once() -> usize {
+    1
 }
 
 /// The learning rate at `progress` (0..1) after `step` steps.
@@ -128,11 +139,19 @@ pub fn learning_rate(peak: f64, step: usize, warmup: usize, progress: f64) -> f6
     peak * warm * cosine
 }
 
-/// The order of the expressions in an epoch.
-fn epoch_order(seed: u64, epoch: usize, n: usize) -> Vec<usize> {
+/// What an epoch lists: expressions `0..n`, then the ordinal ones among them `repeats - 1`
+/// more times (with `repeats` 1, `0..n` as before the option).
+fn epoch_pool(kinds: &[ExpressionKind], n: usize, repeats: usize) -> Vec<usize> {
+    let ordinals = (0..n).filter(|&i| kinds[i] == ExpressionKind::Ordinal);
+    let extra: Vec<usize> = ordinals.collect();
+    (0..n).chain((1..repeats.max(1)).flat_map(|_| extra.iter().copied())).collect()
+}
+
+/// The order of an epoch: `pool` shuffled.
+fn epoch_order(seed: u64, epoch: usize, pool: &[usize]) -> Vec<usize> {
     let mut rng = trial_rng(seed, epoch as u64, Stream::Dataset);
-    let mut order: Vec<usize> = (0..n).collect();
-    for i in (1..n).rev() {
+    let mut order = pool.to_vec();
+    for i in (1..order.len()).rev() {
         let j = rng.random_range(0..=i);
         order.swap(i, j);
     }
@@ -294,6 +313,14 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         }
         eprintln!("resuming {} at step {} ({:.0} s trained)", opts.work.display(), state.step, state.elapsed_s);
         let mut state = state;
+        if opts.ordinal_repeats != state.ordinal_repeats {
+            eprintln!(
+                "resuming {}: the run lists ordinals {} times an epoch as it started (not {})",
+                opts.work.display(),
+                state.ordinal_repeats,
+                opts.ordinal_repeats
+            );
+        }
         // A smaller budget would jump the learning rate down the schedule: refused, not ignored.
         if state.total_steps.is_none()
             && opts.steps.is_none()
@@ -335,6 +362,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
             data: data_id,
             done: false,
             init: init_name,
+            ordinal_repeats: opts.ordinal_repeats,
         }
     };
     if !resuming && let Some(f) = &init {
@@ -342,7 +370,9 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         vars_mut.load(&f.weights).with_context(|| format!("loading {}", f.weights.display()))?;
     }
     let n = opts.train_limit.unwrap_or(usize::MAX).min(train.expressions.len());
-    let mut order = epoch_order(state.seed, state.epoch, n);
+    let kinds: Vec<ExpressionKind> = train.expressions.iter().map(|e| e.kind).collect();
+    let pool = epoch_pool(&kinds, n, state.ordinal_repeats);
+    let mut order = epoch_order(state.seed, state.epoch, &pool);
     let weights = LossWeights::default();
     let session = Instant::now();
     let base_elapsed = state.elapsed_s;
@@ -369,12 +399,12 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
             state.done = true;
             break;
         }
-        if state.position + state.batch > n {
+        if state.position + state.batch > pool.len() {
             state.epoch += 1;
             state.position = 0;
-            order = epoch_order(state.seed, state.epoch, n);
+            order = epoch_order(state.seed, state.epoch, &pool);
         }
-        let idx = &order[state.position..state.position + state.batch.min(n)];
+        let idx = &order[state.position..state.position + state.batch.min(pool.len())];
         let batch = make_batch(&train, idx, &tokenizer, &classes, &cfg, &dev)?;
         let out = model.forward(&batch.images, &batch.ids, &batch.valid)?;
         let l = losses(&out, &batch.targets, &weights)?;
@@ -382,7 +412,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         let grads = l.total.backward()?;
         let grad_norm = optimizer.step(&grads, lr)?;
         state.step += 1;
-        state.position += state.batch.min(n);
+        state.position += state.batch.min(pool.len());
         state.elapsed_s = base_elapsed + session.elapsed().as_secs_f64();
         let total = l.total.to_scalar::<f32>()? as f64;
         window[0] += total;
@@ -459,9 +489,23 @@ mod tests {
 
     #[test]
     fn epoch_orders_are_permutations() {
-        let mut o = epoch_order(3, 1, 50);
+        let mut o = epoch_order(3, 1, &(0..50).collect::<Vec<_>>());
         assert_ne!(o, (0..50).collect::<Vec<_>>());
         o.sort_unstable();
         assert_eq!(o, (0..50).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn ordinal_repeats_list_the_ordinals_again_and_once_changes_nothing() {
+        use ExpressionKind::{Name, Ordinal};
+        let kinds = [Name, Ordinal, Name, Ordinal, Ordinal, Name];
+        // Once: the expressions `0..n` (here the first five), as before the option.
+        assert_eq!(epoch_pool(&kinds, 5, 1), vec![0, 1, 2, 3, 4]);
+        let mut pool = epoch_pool(&kinds, 5, 3);
+        pool.sort_unstable();
+        assert_eq!(pool, vec![0, 1, 1, 1, 2, 3, 3, 3, 4, 4, 4]);
+        let mut order = epoch_order(3, 1, &epoch_pool(&kinds, 5, 3));
+        order.sort_unstable();
+        assert_eq!(order, pool);
     }
 }
