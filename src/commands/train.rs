@@ -193,6 +193,11 @@ fn model_card(
     )
 }
 
+/// `values` as a command-line list: `0.5,0.75,1`.
+fn comma_list(values: &[f32]) -> String {
+    values.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")
+}
+
 /// The card's commands, one a run (a resumed training has several; the schedule restarts
 /// warm at each larger `--steps`), with what each did.
 fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &GraspTrainArgs) -> String {
@@ -208,16 +213,10 @@ fn made_by(state: &crate::perception::grasp::learned::train::TrainState, args: &
             if args.ablation { " --ablation" } else { "" },
             if run.vertical_view { "" } else { " --plain-views" },
             match &run.object_scales {
-                Some(s) if s.as_slice() != [1.0] => {
-                    format!(" --scales {}", s.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(","))
-                }
+                Some(s) if s.as_slice() != [1.0] => format!(" --scales {}", comma_list(s)),
                 _ => String::new(),
             },
-            match &run.scale_weights {
-                Some(w) =>
-                    format!(" --scale-weights {}", w.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(",")),
-                None => String::new(),
-            },
+            run.scale_weights.as_ref().map(|w| format!(" --scale-weights {}", comma_list(w))).unwrap_or_default(),
             run.init.as_ref().map(|d| format!(" --init {d}")).unwrap_or_default(),
         )
     };

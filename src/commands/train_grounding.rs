@@ -52,23 +52,20 @@ fn load_average() -> Option<f64> {
     std::fs::read_to_string("/proc/loadavg").ok()?.split_whitespace().next()?.parse().ok()
 }
 
-/// `train grounding`'s budget for a fresh run without `--minutes`.
-const DEFAULT_MINUTES: f64 = 55.0;
-
 fn grounding(args: &GroundingTrainArgs) -> anyhow::Result<()> {
     let work = args
         .work
         .clone()
         .unwrap_or_else(|| std::path::PathBuf::from("results/train").join(format!("grounding-{}", args.preset.name())));
     let mut opts = TrainOptions::new(args.preset, args.data.clone(), work.clone());
-    // Without --minutes a run in progress keeps its own budget; a fresh one gets 55 minutes.
+    // Without --minutes a run in progress keeps its own budget; a fresh one gets the default.
     let resuming = crate::perception::grounding::train::WorkFiles::in_dir(&work).holds_a_run();
-    opts.minutes = match (args.steps, args.minutes) {
-        (Some(_), _) => None,
-        (None, Some(m)) => Some(m),
-        (None, None) if resuming => None,
-        (None, None) => Some(DEFAULT_MINUTES),
-    };
+    match (args.steps, args.minutes) {
+        (Some(_), _) => opts.minutes = None,
+        (None, Some(m)) => opts.minutes = Some(m),
+        (None, None) if resuming => opts.minutes = None,
+        (None, None) => {}
+    }
     opts.steps = args.steps;
     opts.batch = args.batch;
     opts.lr = args.lr;

@@ -142,8 +142,7 @@ pub fn learning_rate(peak: f64, step: usize, warmup: usize, progress: f64) -> f6
 /// What an epoch lists: expressions `0..n`, then the ordinal ones among them `repeats - 1`
 /// more times (with `repeats` 1, `0..n` as before the option).
 fn epoch_pool(kinds: &[ExpressionKind], n: usize, repeats: usize) -> Vec<usize> {
-    let ordinals = (0..n).filter(|&i| kinds[i] == ExpressionKind::Ordinal);
-    let extra: Vec<usize> = ordinals.collect();
+    let extra: Vec<usize> = (0..n).filter(|&i| kinds[i] == ExpressionKind::Ordinal).collect();
     (0..n).chain((1..repeats.max(1)).flat_map(|_| extra.iter().copied())).collect()
 }
 
@@ -321,29 +320,26 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
                 opts.ordinal_repeats
             );
         }
-        // A smaller budget would jump the learning rate down the schedule: refused, not ignored.
+        // A time-budgeted run resumed with a larger budget goes on (the learning rate then
+        // follows the new budget's schedule from the time already trained: a warm restart); a
+        // smaller one would jump the rate down the schedule, so it is refused, not ignored.
         if state.total_steps.is_none()
             && opts.steps.is_none()
             && let (Some(minutes), Some(budget_s)) = (opts.minutes, state.budget_s)
-            && minutes * 60.0 < budget_s
         {
-            anyhow::bail!(
+            let wanted_s = minutes * 60.0;
+            anyhow::ensure!(
+                wanted_s >= budget_s,
                 "{}: the run's budget is {} minutes and --minutes {minutes} is less (a resumed run's budget can only \
                  grow): pass --minutes {} or more, or another --work folder",
                 files.state.display(),
                 budget_s / 60.0,
                 budget_s / 60.0
             );
-        }
-        // A time-budgeted run resumed with a larger budget goes on (the learning rate then
-        // follows the new budget's schedule from the time already trained: a warm restart).
-        if state.total_steps.is_none()
-            && opts.steps.is_none()
-            && let Some(minutes) = opts.minutes
-            && state.budget_s.is_some_and(|b| minutes * 60.0 > b)
-        {
-            state.budget_s = Some(minutes * 60.0);
-            state.done = false;
+            if wanted_s > budget_s {
+                state.budget_s = Some(wanted_s);
+                state.done = false;
+            }
         }
         state
     } else {

@@ -23,18 +23,16 @@ const SCALE_FUSION_WEIGHT: &str = "scale_fusion.weight";
 /// Whether `ablation` is `full` with the modules knocked out (the configs equal but for the
 /// flag).
 pub fn is_knock_out_of(ablation: &GraspNetConfig, full: &GraspNetConfig) -> bool {
-    ablation.ablation && !full.ablation && GraspNetConfig { ablation: true, ..full.clone() } == *ablation
+    !full.ablation && GraspNetConfig { ablation: true, ..full.clone() } == *ablation
 }
 
 /// Sets every variable of `varmap` (an ablation of `full`) from the full model's weights in
-/// `weights`; returns how many values were dropped (the local attention and the smaller
-/// cylinders' fusion columns).
-pub fn load_knocked_out(varmap: &VarMap, full: &GraspNetConfig, weights: &Path) -> anyhow::Result<usize> {
+/// `weights` (the local attention and the smaller cylinders' fusion columns are not read).
+pub fn load_knocked_out(varmap: &VarMap, full: &GraspNetConfig, weights: &Path) -> anyhow::Result<()> {
     let source = candle_core::safetensors::load(weights, &Device::Cpu)?;
     let data = varmap.data().lock().expect("the var map's lock");
     let width = full.width;
     let scales = full.cylinder_scales().len();
-    let mut kept = 0;
     for (name, var) in data.iter() {
         let from = source.get(name).ok_or_else(|| anyhow::anyhow!("{}: no variable `{name}`", weights.display()))?;
         let value: Tensor =
@@ -47,8 +45,6 @@ pub fn load_knocked_out(varmap: &VarMap, full: &GraspNetConfig, weights: &Path) 
             var.dims()
         );
         var.set(&value)?;
-        kept += value.elem_count();
     }
-    let total: usize = source.values().map(|t| t.elem_count()).sum();
-    Ok(total - kept)
+    Ok(())
 }
