@@ -384,6 +384,12 @@ pub enum BenchTarget {
     Render,
     /// The analytic grasp detector on paper-table4 observations.
     Grasp,
+    /// The shipped grounding model on paper-table4 frames and instructions (one thread, as in
+    /// `run`).
+    Grounding,
+    /// Whole paper-table4 trials, one at a time: the defaults against oracle perception, and
+    /// the defaults' stages.
+    Trial,
 }
 
 /// Arguments of `graspbench bench`.
@@ -477,6 +483,10 @@ pub struct RunArgs {
     /// `--grasps learned`.
     #[arg(long, default_value = crate::perception::grasp::learned::detector::DEFAULT_MODEL_DIR)]
     pub grasp_model: PathBuf,
+    /// The grounding model's folder (`grounding-dyt.json`, `grounding-dyt.safetensors`,
+    /// `tokenizer.json`), for `--grounding learned` (default: the shipped `assets/models`).
+    #[arg(long, value_name = "DIR")]
+    pub grounding_model: Option<PathBuf>,
     /// Parallel trials (default: the number of cores). Results do not depend on it.
     #[arg(long, short = 'j')]
     pub jobs: Option<usize>,

@@ -30,7 +30,15 @@ fn main() -> std::process::ExitCode {
     // default); the grounding model inside each uses no barrier-pool workers (with two, the
     // grounding stage of a 120-trial run took 119 ms a frame, median; `eval grounding` on one
     // thread, 17 ms).
-    if matches!(cli.command, graspbench::cli::Command::Run(_)) && std::env::var_os("CANDLE_NUM_THREADS").is_none() {
+    // `bench grounding` and `bench trial` time the model as `run` runs it.
+    let as_in_run = match &cli.command {
+        graspbench::cli::Command::Run(_) => true,
+        graspbench::cli::Command::Bench(b) => {
+            matches!(b.target, graspbench::cli::BenchTarget::Grounding | graspbench::cli::BenchTarget::Trial)
+        }
+        _ => false,
+    };
+    if as_in_run && std::env::var_os("CANDLE_NUM_THREADS").is_none() {
         unsafe { std::env::set_var("CANDLE_NUM_THREADS", "1") };
     }
     // candle sizes its matmul thread pool from RAYON_NUM_THREADS, else from a physical-core

@@ -232,7 +232,7 @@ fn trial_body(
             observer.grounded(box_px, &mask, frame.width as usize, Some(&plan.target));
             (target, mask, box_px)
         }
-        Grounding::Learned => match learned_target(&scene, &frame, &plan.instruction, observer, timings) {
+        Grounding::Learned => match learned_target(harness, &scene, &frame, &plan.instruction, observer, timings) {
             Ok(LearnedPick::Object(i, mask, box_px)) => (i, mask, box_px),
             Ok(LearnedPick::Nothing(detail)) => {
                 return Verdict::failure(
@@ -390,14 +390,17 @@ enum LearnedPick {
 /// holds most of the predicted mask is handed to it (and to the wrong-object check). That
 /// bridge reads the segmentation only to name the object the model picked.
 fn learned_target(
+    harness: &Harness,
     scene: &Scene,
     frame: &Frame,
     instruction: &str,
     observer: &mut dyn TrialObserver,
     timings: &mut BTreeMap<String, f64>,
 ) -> anyhow::Result<LearnedPick> {
-    use crate::perception::grounding::{picked_instance, shared_grounder};
-    let grounder = shared_grounder().map_err(anyhow::Error::msg)?;
+    use crate::perception::grounding::picked_instance;
+    let Some(grounder) = harness.learned_grounder.as_deref() else {
+        anyhow::bail!("grounding `learned`: no model loaded (graspbench run loads it)");
+    };
     let t = Instant::now();
     let prediction = grounder.predict_frame(&frame.rgb, frame.width as usize, frame.height as usize, instruction)?;
     timings.insert("grounding".into(), ms(t));

@@ -1,15 +1,18 @@
-//! `graspbench bench physics|render|grasp [--runs N] [--json]`: medians over repeated runs, in one
-//! run beside the peers' figures measured on this kind of machine (shared/DESIGN.md).
+//! `graspbench bench physics|render|grasp|grounding|trial [--runs N] [--json]`: medians over
+//! repeated runs, in one run beside the peers' figures measured on this kind of machine
+//! (shared/DESIGN.md).
 
 use std::path::Path;
 
 use crate::bench::grasp::analytic_suite;
+use crate::bench::grounding::{PAPER_GROUNDING_MS, grounding_suite};
 use crate::bench::physics::{bench_paper_grasp, bench_peer};
 use crate::bench::render::{peer_figure, render_suite};
-use crate::bench::{BenchRow, markdown_table};
+use crate::bench::trial::trial_suite;
+use crate::bench::{BenchRow, markdown_table, paper_harness};
 use crate::cli::{BenchArgs, BenchTarget};
-use crate::harness::Harness;
 use crate::perception::grasp::learned::detector::{DEFAULT_MODEL_DIR, LearnedDetector, model_files};
+use crate::perception::grounding::default_model_dir;
 use crate::robot::Robot;
 
 /// The peers' medians on this kind of machine (2 cores, no GPU), ms: pybullet, MuJoCo.
@@ -25,20 +28,25 @@ const PEERS_RENDER: [(&str, f64, f64); 4] = [
     ("depth -> point cloud 640x480", 0.70, 0.74),
 ];
 
+/// The paper-table4 trials timed: the first of each of its six groups.
+const ONE_TRIAL_A_GROUP: [usize; 6] = [0, 20, 40, 60, 80, 100];
+
 /// Runs the command.
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let warmup = 3;
+    // The paper-table4 suites run `--runs` spread over the six trials.
+    let runs_a_trial = args.runs.div_ceil(ONE_TRIAL_A_GROUP.len()).max(1);
     let rows: Vec<BenchRow> = match args.target {
         BenchTarget::Physics => {
             let robot = Robot::load(Path::new("assets/robots/kr5_ag95.toml"))?;
             let mut rows = bench_peer(&robot, warmup, args.runs);
-            let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
+            let harness = paper_harness()?;
             rows.push(bench_paper_grasp(&harness, 0, 1, args.runs.min(7)));
             rows
         }
         BenchTarget::Render => {
             let robot = Robot::load(Path::new("assets/robots/kr5_ag95.toml"))?;
-            let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
+            let harness = paper_harness()?;
             if let Some(dir) = &args.out {
                 std::fs::create_dir_all(dir)?;
                 let (w, h, rgb) = peer_figure(&robot);
@@ -49,7 +57,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             render_suite(&robot, &harness, args.runs)
         }
         BenchTarget::Grasp => {
-            let harness = Harness::load(Path::new("scenarios/paper-table4.toml"), None)?;
+            let harness = paper_harness()?;
             // The learned detector too, when a model is there.
             let dir = Path::new(DEFAULT_MODEL_DIR);
             let learned = if model_files(dir).0.exists() {
@@ -59,7 +67,18 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
                 None
             };
             // One trial of each group.
-            analytic_suite(&harness, &[0, 20, 40, 60, 80, 100], args.runs.div_ceil(6).max(1), learned.as_ref())
+            analytic_suite(&harness, &ONE_TRIAL_A_GROUP, runs_a_trial, learned.as_ref())
+        }
+        BenchTarget::Grounding => {
+            let mut harness = paper_harness()?;
+            harness.load_learned_grounder(&default_model_dir())?;
+            grounding_suite(&harness, &ONE_TRIAL_A_GROUP, runs_a_trial)?
+        }
+        BenchTarget::Trial => {
+            let mut harness = paper_harness()?;
+            harness.load_learned_grounder(&default_model_dir())?;
+            harness.load_learned_grasps(Path::new(DEFAULT_MODEL_DIR))?;
+            trial_suite(&harness, &ONE_TRIAL_A_GROUP, runs_a_trial)
         }
     };
     if args.json {
@@ -72,6 +91,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         for (what, pybullet, mujoco) in PEERS_RENDER {
             println!("  {what}: pybullet {pybullet}, MuJoCo {mujoco}");
         }
+    }
+    if args.target == BenchTarget::Grounding {
+        println!("\nthe paper's grounding model (Table 1, on an RTX 3090): {PAPER_GROUNDING_MS} ms");
     }
     if args.target == BenchTarget::Physics {
         println!("\npeers on this kind of machine (shared/DESIGN.md), median ms:");

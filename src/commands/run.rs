@@ -20,7 +20,7 @@ use crate::cli::RunArgs;
 use crate::error::InputError;
 use crate::harness::Harness;
 use crate::judge::{Evidence, FailureKind};
-use crate::perception::grasp::learned::detector::{LearnedDetector, model_files};
+use crate::perception::grasp::learned::detector::model_files;
 use crate::perception::grounding::config::NormPreset;
 use crate::perception::grounding::grounder::{default_model_dir, weights_path as grounding_weights};
 use crate::report::jsonl::{JsonlWriter, read_records};
@@ -77,16 +77,12 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     if args.dry_run {
         return print_plan(&harness, &selected, args.json);
     }
-    if args.grounding == Grounding::Learned {
-        // Load the grounding model before any trial, so that missing weights are bad input.
-        crate::perception::grounding::shared_grounder()
-            .map_err(|e| anyhow::anyhow!("--grounding learned needs the trained model: {e}"))?;
-    }
     let mut harness = harness;
+    if args.grounding == Grounding::Learned {
+        harness.load_learned_grounder(&grounding_model_dir(args))?;
+    }
     if args.grasps == GraspSource::Learned {
-        let detector = LearnedDetector::load(&args.grasp_model, harness.gripper.tcp_to_fingertip_m)
-            .context("--grasps learned needs a trained grasp model (`graspbench train grasp`)")?;
-        harness.learned_grasps = Some(std::sync::Arc::new(detector));
+        harness.load_learned_grasps(&args.grasp_model)?;
     }
     let harness = harness;
     let perception = Perception { grounding: args.grounding, grasps: args.grasps };
@@ -234,6 +230,11 @@ fn run_observed(
     })
 }
 
+/// `--grounding-model`, or the shipped model's folder.
+fn grounding_model_dir(args: &RunArgs) -> PathBuf {
+    args.grounding_model.clone().unwrap_or_else(default_model_dir)
+}
+
 /// The digests of the learned models' weights the run uses (already loaded, so they exist).
 fn model_digests(args: &RunArgs) -> anyhow::Result<BTreeMap<String, String>> {
     let mut models = BTreeMap::new();
@@ -243,7 +244,7 @@ fn model_digests(args: &RunArgs) -> anyhow::Result<BTreeMap<String, String>> {
         Ok(())
     };
     if args.grounding == Grounding::Learned {
-        add("grounding", grounding_weights(&default_model_dir(), NormPreset::Dyt))?;
+        add("grounding", grounding_weights(&grounding_model_dir(args), NormPreset::Dyt))?;
     }
     if args.grasps == GraspSource::Learned {
         add("grasps", model_files(&args.grasp_model).1)?;

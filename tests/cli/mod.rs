@@ -532,6 +532,24 @@ fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
     assert_eq!(read("m2/tokenizer.json"), read("m1/tokenizer.json"));
     let provenance: serde_json::Value = serde_json::from_slice(&read("m2/grounding-dyt.provenance.json")).unwrap();
     assert_eq!(provenance["init"].as_str(), Some(path("m1").as_str()));
+    // `run --grounding-model` grounds the trials with that folder's model (whatever a
+    // one-step model finds, the trials run and are judged), records its weights, and refuses
+    // the folder for another model's trials; a folder without a model exits 2 naming the file.
+    let run = |model: &str, out: &str| {
+        let args = ["run", "scenarios/smoke.toml", "--grounding", "learned", "--grasps", "oracle", "--trials", "1"];
+        graspbench(&[&args[..], &["--no-trace", "--grounding-model", model, "--out", out]].concat())
+    };
+    let o = run(&path("m1"), &path("r1"));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let recs = records(&dir.path().join("r1"));
+    assert_eq!(recs.len(), 1);
+    assert!(recs.iter().all(|r| r.failure != Some(graspbench::judge::FailureKind::Error)), "{recs:?}");
+    let o = run(&path("m3"), &path("r1"));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("r1/run.json") && stderr(&o).contains("holds another run"), "{}", stderr(&o));
+    let o = run(&data, &path("r2"));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("data/grounding-dyt.json") && stderr(&o).contains("train grounding"), "{}", stderr(&o));
     // A folder without a model is bad input: exit 2 naming the file.
     let o =
         graspbench(&["train", "grounding", "--data", &data, "--steps", "1", "--work", &path("w4"), "--init", &data]);

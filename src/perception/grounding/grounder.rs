@@ -2,7 +2,6 @@
 //! frame and an instruction to a box and a mask. It sees only the image and the words (rule 4).
 
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, OnceLock};
 
 use anyhow::Context;
 use candle_core::{DType, Device, Tensor};
@@ -161,17 +160,6 @@ impl Grounder {
 /// Where a preset's weights are in a model folder: `DIR/grounding-PRESET.safetensors`.
 pub fn weights_path(dir: &Path, preset: NormPreset) -> PathBuf {
     dir.join(format!("grounding-{}.safetensors", preset.name()))
-}
-
-static SHARED: OnceLock<Result<Arc<Grounder>, String>> = OnceLock::new();
-
-/// The shipped DyT model, loaded once per process from [`default_model_dir`].
-pub fn shared_grounder() -> Result<Arc<Grounder>, String> {
-    SHARED
-        .get_or_init(|| {
-            Grounder::load(&default_model_dir(), NormPreset::Dyt).map(Arc::new).map_err(|e| format!("{e:#}"))
-        })
-        .clone()
 }
 
 /// Which object a predicted mask picked: the segmentation id (of `candidates`) that most of

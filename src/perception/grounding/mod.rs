@@ -23,5 +23,5 @@ pub mod upsample;
 pub mod vl_encoder;
 
 pub use config::{GroundingConfig, NormPreset};
-pub use grounder::{Grounder, Prediction, picked_instance, shared_grounder};
+pub use grounder::{Grounder, Prediction, default_model_dir, picked_instance};
 pub use model::{GroundingModel, GroundingOutput};
