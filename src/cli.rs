@@ -228,6 +228,10 @@ pub struct GroundingEvalArgs {
     /// CPU threads of candle's pools (default: 1, as training; see `main.rs`).
     #[arg(long, default_value_t = 1)]
     pub threads: usize,
+    /// Also write every missed expression (box IoU < 0.5) to this JSON Lines file: the
+    /// expression, where its mask fell (`wrong_object`, `on_target`, `no_object`) and its boxes.
+    #[arg(long, value_name = "FILE")]
+    pub misses: Option<PathBuf>,
     /// Print JSON instead of a Markdown table.
     #[arg(long)]
     pub json: bool,

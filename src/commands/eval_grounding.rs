@@ -1,13 +1,14 @@
 //! `graspbench eval grounding --split testA|testB [--json]`: the analogue of the paper's
 //! Table 1 for every trained preset found: TD, OS, parameters and CPU latency.
 
+use anyhow::Context;
 use serde::Serialize;
 
 use crate::cli::GroundingEvalArgs;
 use crate::dataset::grounding::GroundingSplit;
 use crate::perception::grounding::NormPreset;
 use crate::perception::grounding::batch::ClassMap;
-use crate::perception::grounding::eval::{SplitMetrics, evaluate, latency_ms};
+use crate::perception::grounding::eval::{MissRecord, SplitMetrics, evaluate, latency_ms};
 use crate::perception::grounding::grounder::{Grounder, ModelFile};
 
 /// One row of the table.
@@ -29,6 +30,14 @@ pub struct EvalRow {
     pub threads: usize,
 }
 
+/// One line of `--misses`: a missed expression and the preset that missed it.
+#[derive(Serialize)]
+struct PresetMiss {
+    preset: &'static str,
+    #[serde(flatten)]
+    miss: MissRecord,
+}
+
 /// Runs the command.
 pub fn run(args: &GroundingEvalArgs) -> anyhow::Result<()> {
     let split = GroundingSplit::load(&args.data.join(&args.split))?;
@@ -46,13 +55,16 @@ pub fn run(args: &GroundingEvalArgs) -> anyhow::Result<()> {
         args.models.display()
     );
     let mut rows = Vec::new();
+    let mut misses = Vec::new();
     for preset in presets {
         let g = Grounder::load(&args.models, preset)?;
         let meta: ModelFile = serde_json::from_str(&std::fs::read_to_string(
             args.models.join(format!("grounding-{}.json", preset.name())),
         )?)?;
         let classes = ClassMap { names: meta.classes.clone() };
-        let metrics = evaluate(g.model(), g.tokenizer(), &classes, &split, args.limit, 32)?;
+        let evaluation = evaluate(g.model(), g.tokenizer(), &classes, &split, args.limit, 32)?;
+        misses.extend(evaluation.misses.into_iter().map(|m| PresetMiss { preset: preset.name(), miss: m }));
+        let metrics = evaluation.metrics;
         let weights = candle_core::safetensors::load(
             args.models.join(format!("grounding-{}.safetensors", preset.name())),
             &candle_core::Device::Cpu,
@@ -70,6 +82,9 @@ pub fn run(args: &GroundingEvalArgs) -> anyhow::Result<()> {
             latency_ms: latency,
             threads: rayon::current_num_threads(),
         });
+    }
+    if let Some(path) = &args.misses {
+        write_misses(path, &misses)?;
     }
     if args.json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
@@ -95,6 +110,15 @@ pub fn run(args: &GroundingEvalArgs) -> anyhow::Result<()> {
             "{}: TD and OS use the mask (the component around its strongest pixel) and its bounding box; the box head's own TD {:.2} %, the whole mask's OS {:.2} %",
             r.preset, r.metrics.all.td_box_head, r.metrics.all.os_raw
         );
+        let a = &r.metrics.all;
+        println!(
+            "{}: misses {:.2} % of the expressions: mask mostly on another object {:.2}, on the target but its box off {:.2}, on no object {:.2}",
+            r.preset,
+            100.0 - a.td,
+            a.miss_wrong_object,
+            a.miss_on_target,
+            a.miss_no_object
+        );
     }
     println!("\n{} expressions; by kind (TD / OS %):", rows[0].metrics.all.n);
     for r in &rows {
@@ -108,5 +132,18 @@ pub fn run(args: &GroundingEvalArgs) -> anyhow::Result<()> {
             .collect();
         println!("- {}: {}", r.preset, parts.join(", "));
     }
+    Ok(())
+}
+
+/// Writes `--misses`, one JSON object a line.
+fn write_misses(path: &std::path::Path, misses: &[PresetMiss]) -> anyhow::Result<()> {
+    use std::io::Write;
+    let file = std::fs::File::create(path).with_context(|| format!("--misses: cannot create {}", path.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    for m in misses {
+        serde_json::to_writer(&mut out, m)?;
+        out.write_all(b"\n")?;
+    }
+    out.flush().with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }

@@ -500,15 +500,64 @@ fn weights_of(path: &Path) -> BTreeMap<String, Vec<f32>> {
         .collect()
 }
 
+/// A small grounding data set (`dataset grounding --size small`, about 20 s), written once for
+/// the tests that read it; they must not write into it.
+fn small_grounding_data() -> String {
+    static DATA: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    let dir = DATA.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let data = dir.path().join("data").display().to_string();
+        let o = graspbench(&["dataset", "grounding", "--out", &data, "--size", "small"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        dir
+    });
+    dir.path().join("data").display().to_string()
+}
+
+#[test]
+fn eval_grounding_splits_the_misses_by_where_the_mask_fell_and_lists_them() {
+    let data = small_grounding_data();
+    let dir = tempfile::tempdir().unwrap();
+    let misses = dir.path().join("misses.jsonl");
+    let args = ["eval", "grounding", "--data", &data, "--split", "testA", "--preset", "dyt", "--limit", "96"];
+    let o = graspbench(&[&args[..], &["--latency-runs", "1", "--json", "--misses", misses.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let all = &rows[0]["metrics"]["all"];
+    let f = |k: &str| all[k].as_f64().unwrap();
+    assert_eq!(f("n"), 96.0);
+    // The shipped model finds most of them and misses some (92 % TD on testA).
+    assert!(f("td") > 70.0 && f("td") < 100.0, "{all}");
+    let shares = f("miss_wrong_object") + f("miss_on_target") + f("miss_no_object");
+    assert!((f("td") + shares - 100.0).abs() < 1e-6, "{all}");
+    // One line a miss, each below IoU 0.5, of the kinds counted.
+    let lines: Vec<serde_json::Value> =
+        std::fs::read_to_string(&misses).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len() as f64, (96.0 * (100.0 - f("td")) / 100.0).round());
+    let count = |kind: &str| lines.iter().filter(|l| l["miss"] == kind).count() as f64;
+    assert!((100.0 * count("wrong_object") / 96.0 - f("miss_wrong_object")).abs() < 1e-6);
+    assert!((100.0 * count("on_target") / 96.0 - f("miss_on_target")).abs() < 1e-6);
+    for l in &lines {
+        assert!(l["box_iou"].as_f64().unwrap() < 0.5, "{l}");
+        assert_eq!(l["preset"], "dyt");
+        // The object under the mask: the target itself, another (possibly of the same kind), or
+        // none.
+        match l["miss"].as_str().unwrap() {
+            "on_target" => assert_eq!(l["picked"], l["object"], "{l}"),
+            "wrong_object" => assert!(l["picked"].is_string(), "{l}"),
+            "no_object" => assert!(l["picked"].is_null(), "{l}"),
+            other => panic!("miss kind {other}"),
+        }
+    }
+}
+
 #[test]
 fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).display().to_string();
-    let o = graspbench(&["dataset", "grounding", "--out", &path("data"), "--size", "small"]);
-    assert!(o.status.success(), "{}", stderr(&o));
     // A model of one step, then a run from it at a learning rate that moves nothing, and a run
     // from seeded weights.
-    let data = path("data");
+    let data = small_grounding_data();
     let train = |work: &str, out: &str, extra: &[&str]| {
         let mut args = vec!["train", "grounding", "--data", &data, "--steps", "1", "--batch", "2"];
         args.extend(["--train-limit", "4", "--work", work, "--out", out]);
@@ -549,7 +598,8 @@ fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
     assert!(stderr(&o).contains("r1/run.json") && stderr(&o).contains("holds another run"), "{}", stderr(&o));
     let o = run(&data, &path("r2"));
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("data/grounding-dyt.json") && stderr(&o).contains("train grounding"), "{}", stderr(&o));
+    let model_file = Path::new(&data).join("grounding-dyt.json").display().to_string();
+    assert!(stderr(&o).contains(&model_file) && stderr(&o).contains("train grounding"), "{}", stderr(&o));
     // A folder without a model is bad input: exit 2 naming the file.
     let o =
         graspbench(&["train", "grounding", "--data", &data, "--steps", "1", "--work", &path("w4"), "--init", &data]);

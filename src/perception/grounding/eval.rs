@@ -5,7 +5,9 @@
 //!
 //! The final mask and box are those a trial uses ([`super::component::peak_component`]: the
 //! component of positive logits around the strongest pixel and its bounding box; the box
-//! head's box when no logit is positive). The box head's own TD is reported beside.
+//! head's box when no logit is positive). The box head's own TD is reported beside, and the
+//! misses are split by the object the mask fell on (the analogue of a trial's wrong-object and
+//! no-target failures against a right object found too loosely).
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -66,6 +68,19 @@ pub struct Tally {
     /// Mean IoU of the whole thresholded mask (logits > 0) before keeping the peak's
     /// component, percent.
     pub os_raw: f64,
+    /// Misses whose mask lies mostly on another object (a trial's wrong object), percent of
+    /// `n`.
+    #[serde(default)]
+    pub miss_wrong_object: f64,
+    /// Misses whose mask lies mostly on the target, its box off by more than IoU 0.5
+    /// (localisation), percent of `n`.
+    #[serde(default)]
+    pub miss_on_target: f64,
+    /// Misses whose mask is empty or on no object (a trial's no target), percent of `n`.
+    #[serde(default)]
+    pub miss_no_object: f64,
+    #[serde(skip)]
+    misses: [usize; 3],
     #[serde(skip)]
     hits: usize,
     #[serde(skip)]
@@ -87,7 +102,88 @@ impl Tally {
         self.td_box_head = 100.0 * self.head_hits as f64 / self.n as f64;
         self.os = 100.0 * self.iou_sum / self.n as f64;
         self.os_raw = 100.0 * self.raw_iou_sum / self.n as f64;
+        if let Some(miss) = s.miss {
+            self.misses[miss as usize] += 1;
+        }
+        let share = |k: Miss| 100.0 * self.misses[k as usize] as f64 / self.n as f64;
+        self.miss_wrong_object = share(Miss::WrongObject);
+        self.miss_on_target = share(Miss::OnTarget);
+        self.miss_no_object = share(Miss::NoObject);
     }
+}
+
+/// Where the final mask of a missed expression fell.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Miss {
+    WrongObject = 0,
+    OnTarget = 1,
+    NoObject = 2,
+}
+
+impl Miss {
+    /// The kind of a miss of `target` whose mask fell mostly on `picked` (object indices).
+    fn of(picked: Option<usize>, target: usize) -> Self {
+        match picked {
+            None => Miss::NoObject,
+            Some(k) if k == target => Miss::OnTarget,
+            Some(_) => Miss::WrongObject,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Miss::WrongObject => "wrong_object",
+            Miss::OnTarget => "on_target",
+            Miss::NoObject => "no_object",
+        }
+    }
+}
+
+/// One missed expression (box IoU < 0.5), for `eval grounding --misses`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MissRecord {
+    /// The image of the split.
+    pub image: usize,
+    /// The expression.
+    pub text: String,
+    /// Its kind (name, colour, spatial, relation, ordinal, ...).
+    pub kind: String,
+    /// The target's catalogue name.
+    pub object: String,
+    /// The target's catalogue split.
+    pub object_split: String,
+    /// `wrong_object`, `on_target` (the target, its box off) or `no_object`.
+    pub miss: String,
+    /// The catalogue name of the object under most of the mask, if any.
+    pub picked: Option<String>,
+    /// IoU of the final box with the true box.
+    pub box_iou: f32,
+    /// IoU of the final mask with the true mask.
+    pub mask_iou: f32,
+    /// The final box, `[x0, y0, x1, y1]` pixels of the model's input.
+    pub box_px: [f32; 4],
+    /// The true box, the same frame.
+    pub true_box_px: [f32; 4],
+}
+
+/// The metrics of a split and its misses.
+#[derive(Clone, Debug, Default)]
+pub struct Evaluation {
+    /// The metrics.
+    pub metrics: SplitMetrics,
+    /// Every missed expression, in the split's order.
+    pub misses: Vec<MissRecord>,
+}
+
+/// The object (index) under most of the mask's object pixels, as a trial names the object a
+/// grounding picked; `None` when the mask covers no object.
+fn picked_object(mask: &[bool], seg: &[u8]) -> Option<usize> {
+    let mut counts = [0usize; 256];
+    for (&m, &id) in mask.iter().zip(seg) {
+        counts[id as usize] += m as usize;
+    }
+    let (id, n) = counts.iter().enumerate().skip(1).max_by_key(|&(id, n)| (*n, std::cmp::Reverse(id)))?;
+    (*n > 0).then(|| id - 1)
 }
 
 /// One expression's scores.
@@ -96,6 +192,8 @@ struct Scored {
     head_hit: bool,
     iou: f32,
     raw_iou: f32,
+    /// Where the mask fell, for a miss.
+    miss: Option<Miss>,
 }
 
 /// The metrics of one split.
@@ -119,11 +217,12 @@ pub fn evaluate(
     split: &GroundingSplit,
     limit: Option<usize>,
     batch: usize,
-) -> anyhow::Result<SplitMetrics> {
+) -> anyhow::Result<Evaluation> {
     let n = limit.unwrap_or(usize::MAX).min(split.expressions.len());
     let dev = Device::Cpu;
     let cfg = model.config();
     let mut m = SplitMetrics::default();
+    let mut misses = Vec::new();
     let (w, h) = (cfg.image_width as f32, cfg.image_height as f32);
     for first in (0..n).step_by(batch.max(1)) {
         let idx: Vec<usize> = (first..(first + batch).min(n)).collect();
@@ -143,11 +242,36 @@ pub fn evaluate(
                 Some(c) => (c.box_px, mask_iou_bool(&c.mask, &truth[k])),
                 None => (head_box, mask_iou(&logits[k], &truth[k])),
             };
+            let final_box_iou = box_iou(final_box, truth_box);
+            let hit = final_box_iou >= 0.5;
+            let miss = (!hit).then(|| {
+                let mask: Vec<bool> = match &component {
+                    Some(c) => c.mask.clone(),
+                    None => logits[k].iter().map(|&l| l > 0.0).collect(),
+                };
+                let picked = picked_object(&mask, split.seg(e.image));
+                let miss = Miss::of(picked, e.target);
+                misses.push(MissRecord {
+                    image: e.image,
+                    text: e.text.clone(),
+                    kind: e.kind.name().to_string(),
+                    object: e.object.clone(),
+                    object_split: e.object_split.clone(),
+                    miss: miss.name().to_string(),
+                    picked: picked.map(|k| split.scenes[e.image].objects[k].name.clone()),
+                    box_iou: final_box_iou,
+                    mask_iou: iou,
+                    box_px: final_box,
+                    true_box_px: truth_box,
+                });
+                miss
+            });
             let s = Scored {
-                hit: box_iou(final_box, truth_box) >= 0.5,
+                hit,
                 head_hit: box_iou(head_box, truth_box) >= 0.5,
                 iou,
                 raw_iou: mask_iou(&logits[k], &truth[k]),
+                miss,
             };
             m.all.add(&s);
             m.by_kind.entry(e.kind.name().to_string()).or_default().add(&s);
@@ -156,7 +280,7 @@ pub fn evaluate(
             m.by_phrasing.entry(phrasing.to_string()).or_default().add(&s);
         }
     }
-    Ok(m)
+    Ok(Evaluation { metrics: m, misses })
 }
 
 /// Parameters of the model (count) in a var map or tensor list.
@@ -202,5 +326,34 @@ mod tests {
         assert!((mask_iou(&[1.0, 1.0, -1.0, -1.0], &[1.0, 0.0, 0.0, 0.0]) - 0.5).abs() < 1e-6);
         assert_eq!(mask_iou(&[-1.0], &[0.0]), 1.0);
         assert!((mask_iou_bool(&[true, true, false, false], &[1.0, 0.0, 0.0, 0.0]) - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_miss_is_named_by_the_object_under_most_of_the_mask() {
+        // Four pixels: no object, object 0 (id 1), object 1 (id 2) twice.
+        let seg = [0u8, 1, 2, 2];
+        // Background pixels do not count: one pixel of object 0 outweighs three of nothing.
+        assert_eq!(picked_object(&[true, true, false, false], &seg), Some(0));
+        assert_eq!(picked_object(&[false, true, true, true], &seg), Some(1));
+        assert_eq!(picked_object(&[true, false, false, false], &seg), None);
+        assert_eq!(picked_object(&[false; 4], &seg), None);
+        assert_eq!(Miss::of(Some(0), 0), Miss::OnTarget);
+        assert_eq!(Miss::of(Some(1), 0), Miss::WrongObject);
+        assert_eq!(Miss::of(None, 0), Miss::NoObject);
+        // A tie goes to the lower index.
+        assert_eq!(picked_object(&[false, true, true, false], &seg), Some(0));
+    }
+
+    #[test]
+    fn the_miss_shares_add_up_to_the_misses() {
+        let mut t = Tally::default();
+        let scored = |hit: bool, miss: Option<Miss>| Scored { hit, head_hit: hit, iou: 0.5, raw_iou: 0.5, miss };
+        t.add(&scored(true, None));
+        t.add(&scored(false, Some(Miss::WrongObject)));
+        t.add(&scored(false, Some(Miss::OnTarget)));
+        t.add(&scored(false, Some(Miss::WrongObject)));
+        assert_eq!(t.td, 25.0);
+        assert_eq!((t.miss_wrong_object, t.miss_on_target, t.miss_no_object), (50.0, 25.0, 0.0));
+        assert!((t.td + t.miss_wrong_object + t.miss_on_target + t.miss_no_object - 100.0).abs() < 1e-9);
     }
 }

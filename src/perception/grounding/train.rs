@@ -454,7 +454,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         }
         if opts.eval_every_s > 0.0 && last_eval.elapsed().as_secs_f64() >= opts.eval_every_s {
             if let Some(a) = &test_a {
-                let m = evaluate(&model, &tokenizer, &classes, a, Some(opts.eval_limit), 32)?;
+                let m = evaluate(&model, &tokenizer, &classes, a, Some(opts.eval_limit), 32)?.metrics;
                 eprintln!(
                     "eval at step {}: testA[..{}] TD {:.1} % OS {:.1} %",
                     state.step, opts.eval_limit, m.all.td, m.all.os
