@@ -232,9 +232,26 @@ pub struct GroundingEvalArgs {
     /// expression, where its mask fell (`wrong_object`, `on_target`, `no_object`) and its boxes.
     #[arg(long, value_name = "FILE")]
     pub misses: Option<PathBuf>,
+    /// Grow the final mask from its strongest pixel through the logits above this (a trial
+    /// uses the default; 0 keeps only the positive component).
+    #[arg(
+        long,
+        default_value_t = crate::perception::grounding::component::GROW_LOGIT,
+        allow_negative_numbers = true,
+        value_parser = finite_f32
+    )]
+    pub grow_logit: f32,
     /// Print JSON instead of a Markdown table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A finite number (a NaN threshold would silently keep only the seed pixel).
+fn finite_f32(s: &str) -> Result<f32, String> {
+    match s.parse::<f32>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(format!("expected a finite number, got `{s}`")),
+    }
 }
 
 /// Arguments of `graspbench eval grasp`.

@@ -28,6 +28,8 @@ pub struct EvalRow {
     pub latency_ms: f64,
     /// Threads of the CPU pool.
     pub threads: usize,
+    /// The logit the final masks were grown through (`--grow-logit`).
+    pub grow_logit: f32,
 }
 
 /// One line of `--misses`: a missed expression and the preset that missed it.
@@ -62,7 +64,7 @@ pub fn run(args: &GroundingEvalArgs) -> anyhow::Result<()> {
             args.models.join(format!("grounding-{}.json", preset.name())),
         )?)?;
         let classes = ClassMap { names: meta.classes.clone() };
-        let evaluation = evaluate(g.model(), g.tokenizer(), &classes, &split, args.limit, 32)?;
+        let evaluation = evaluate(g.model(), g.tokenizer(), &classes, &split, args.limit, 32, args.grow_logit)?;
         misses.extend(evaluation.misses.into_iter().map(|m| PresetMiss { preset: preset.name(), miss: m }));
         let metrics = evaluation.metrics;
         let weights = candle_core::safetensors::load(
@@ -81,6 +83,7 @@ pub fn run(args: &GroundingEvalArgs) -> anyhow::Result<()> {
             params_mb: parameters as f64 * 4.0 / 1e6,
             latency_ms: latency,
             threads: rayon::current_num_threads(),
+            grow_logit: args.grow_logit,
         });
     }
     if let Some(path) = &args.misses {

@@ -552,6 +552,32 @@ fn eval_grounding_splits_the_misses_by_where_the_mask_fell_and_lists_them() {
 }
 
 #[test]
+fn eval_grounding_grows_the_mask_through_the_logit_it_is_given() {
+    let data = small_grounding_data();
+    let args = ["eval", "grounding", "--data", &data, "--split", "testA", "--preset", "dyt", "--limit", "32"];
+    let run = |extra: &[&str]| {
+        let o = graspbench(&[&args[..], &["--latency-runs", "1", "--json"], extra].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let rows: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        rows[0].clone()
+    };
+    // The default is a trial's threshold, recorded in the row.
+    let default = run(&[]);
+    assert_eq!(
+        default["grow_logit"].as_f64().unwrap() as f32,
+        graspbench::perception::grounding::component::GROW_LOGIT
+    );
+    assert!(default["metrics"]["all"]["td"].as_f64().unwrap() > 70.0, "{default}");
+    // A threshold no pixel clears leaves each mask its seed pixel: no box reaches IoU 0.5.
+    let seed_only = run(&["--grow-logit", "1e9"]);
+    assert_eq!(seed_only["metrics"]["all"]["td"].as_f64().unwrap(), 0.0, "{seed_only}");
+    // Not a number: exit 2 naming the flag.
+    let o = graspbench(&[&args[..], &["--grow-logit", "nan"]].concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--grow-logit"), "{}", stderr(&o));
+}
+
+#[test]
 fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name).display().to_string();

@@ -1,5 +1,6 @@
-//! The final box and mask from the mask logits: the 4-connected component of positive logits
-//! around the most confident pixel, and its bounding box. Spurious blobs elsewhere (a second
+//! The final box and mask from the mask logits: the 4-connected component grown from the most
+//! confident pixel through the logits above [`GROW_LOGIT`] (hysteresis, as Canny's edges: a
+//! positive seed, weaker neighbours), and its bounding box. Spurious blobs elsewhere (a second
 //! object of the same colour half-believed) are dropped, and the box follows the mask's
 //! resolution (the box head regresses a box from one query vector, which learns more slowly
 //! than the dense mask; it is kept and trained as the paper has it, and reported beside).
@@ -15,8 +16,16 @@ pub struct Component {
     pub peak_logit: f32,
 }
 
-/// The component of positive logits 4-connected to the largest logit; `None` when no logit
-/// is positive (the model sees no target).
+/// The logit above which a pixel joins the component of a neighbour (probability 0.32). A
+/// seed must be positive; its component may cross weaker pixels, so a target whose mask
+/// splits into fragments at 0 (a handle, a label band, an occluded middle) is found whole.
+/// Chosen on the training split (the shipped model, 30,870 expressions: TD 87.01 at 0, 88.80
+/// at -0.5, 89.08 at -0.75, 88.90 at -1, 88.01 at -1.5, 85.78 at -2), then measured once on
+/// the test splits (`eval grounding --grow-logit`).
+pub const GROW_LOGIT: f32 = -0.75;
+
+/// The component around the largest logit, grown through logits above [`GROW_LOGIT`];
+/// `None` when no logit is positive (the model sees no target).
 ///
 /// ```
 /// use graspbench::perception::grounding::component::peak_component;
@@ -27,6 +36,12 @@ pub struct Component {
 /// assert_eq!(c.mask.iter().filter(|&&m| m).count(), 3);
 /// ```
 pub fn peak_component(logits: &[f32], width: usize) -> Option<Component> {
+    grown_component(logits, width, GROW_LOGIT)
+}
+
+/// The 4-connected component of the logits above `grow_logit` that holds the largest logit;
+/// `None` when no logit is positive. At `grow_logit` 0 it is the component of positive logits.
+pub fn grown_component(logits: &[f32], width: usize, grow_logit: f32) -> Option<Component> {
     let (seed, &peak) = logits.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
     if width == 0 || peak <= 0.0 {
         return None;
@@ -43,7 +58,7 @@ pub fn peak_component(logits: &[f32], width: usize) -> Option<Component> {
         x1 = x1.max(x + 1);
         y1 = y1.max(y + 1);
         let mut visit = |j: usize| {
-            if !mask[j] && logits[j] > 0.0 {
+            if !mask[j] && logits[j] > grow_logit {
                 mask[j] = true;
                 stack.push(j);
             }
@@ -76,5 +91,20 @@ mod tests {
         let c = peak_component(&l, 3).unwrap();
         assert_eq!(c.box_px, [1.0, 1.0, 2.0, 2.0]);
         assert_eq!(c.peak_logit, 5.0);
+    }
+
+    #[test]
+    fn weak_pixels_join_fragments_but_not_what_lies_beyond_them() {
+        // 5x1: two strong fragments joined by a weak pixel, then a gap below the threshold
+        // and a third blob.
+        let l = [2.0, -0.5, 3.0, -2.0, 1.0];
+        let strict = grown_component(&l, 5, 0.0).unwrap();
+        assert_eq!(strict.box_px, [2.0, 0.0, 3.0, 1.0]);
+        let grown = grown_component(&l, 5, -0.75).unwrap();
+        assert_eq!(grown.box_px, [0.0, 0.0, 3.0, 1.0]);
+        assert_eq!(grown.mask, vec![true, true, true, false, false]);
+        assert_eq!(peak_component(&l, 5), Some(grown));
+        // The seed must be positive whatever the threshold.
+        assert_eq!(grown_component(&[-0.1, -0.2], 2, -0.75), None);
     }
 }

@@ -4,7 +4,7 @@
 //! parameters and its CPU latency for one image and instruction.
 //!
 //! The final mask and box are those a trial uses ([`super::component::peak_component`]: the
-//! component of positive logits around the strongest pixel and its bounding box; the box
+//! component grown from the strongest pixel and its bounding box; the box
 //! head's box when no logit is positive). The box head's own TD is reported beside, and the
 //! misses are split by the object the mask fell on (the analogue of a trial's wrong-object and
 //! no-target failures against a right object found too loosely).
@@ -16,7 +16,7 @@ use candle_core::{Device, Tensor};
 use serde::{Deserialize, Serialize};
 
 use super::batch::{ClassMap, make_batch};
-use super::component::peak_component;
+use super::component::grown_component;
 use super::model::GroundingModel;
 use super::tokenizer::TextTokenizer;
 use crate::dataset::grounding::GroundingSplit;
@@ -209,7 +209,8 @@ pub struct SplitMetrics {
     pub by_phrasing: BTreeMap<String, Tally>,
 }
 
-/// Evaluates the first `limit` expressions of a split (all when `None`).
+/// Evaluates the first `limit` expressions of a split (all when `None`), the final masks grown
+/// through logits above `grow_logit` (a trial's: [`super::component::GROW_LOGIT`]).
 pub fn evaluate(
     model: &GroundingModel,
     tokenizer: &TextTokenizer,
@@ -217,6 +218,7 @@ pub fn evaluate(
     split: &GroundingSplit,
     limit: Option<usize>,
     batch: usize,
+    grow_logit: f32,
 ) -> anyhow::Result<Evaluation> {
     let n = limit.unwrap_or(usize::MAX).min(split.expressions.len());
     let dev = Device::Cpu;
@@ -237,7 +239,7 @@ pub fn evaluate(
             let scale = |v: &[f32]| [v[0] * w, v[1] * h, v[2] * w, v[3] * h];
             let truth_box = scale(&true_boxes[k]);
             let head_box = scale(&boxes[k]);
-            let component = peak_component(&logits[k], cfg.image_width);
+            let component = grown_component(&logits[k], cfg.image_width, grow_logit);
             let (final_box, iou) = match &component {
                 Some(c) => (c.box_px, mask_iou_bool(&c.mask, &truth[k])),
                 None => (head_box, mask_iou(&logits[k], &truth[k])),

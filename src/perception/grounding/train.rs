@@ -14,6 +14,7 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use super::batch::{ClassMap, make_batch};
+use super::component::GROW_LOGIT;
 use super::config::{GroundingConfig, NormPreset};
 use super::eval::evaluate;
 use super::grounder::ModelFolder;
@@ -454,7 +455,7 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
         }
         if opts.eval_every_s > 0.0 && last_eval.elapsed().as_secs_f64() >= opts.eval_every_s {
             if let Some(a) = &test_a {
-                let m = evaluate(&model, &tokenizer, &classes, a, Some(opts.eval_limit), 32)?.metrics;
+                let m = evaluate(&model, &tokenizer, &classes, a, Some(opts.eval_limit), 32, GROW_LOGIT)?.metrics;
                 eprintln!(
                     "eval at step {}: testA[..{}] TD {:.1} % OS {:.1} %",
                     state.step, opts.eval_limit, m.all.td, m.all.os
