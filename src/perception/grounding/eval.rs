@@ -247,11 +247,11 @@ pub fn evaluate(
             let final_box_iou = box_iou(final_box, truth_box);
             let hit = final_box_iou >= 0.5;
             let miss = (!hit).then(|| {
-                let mask: Vec<bool> = match &component {
-                    Some(c) => c.mask.clone(),
-                    None => logits[k].iter().map(|&l| l > 0.0).collect(),
+                let seg = split.seg(e.image);
+                let picked = match &component {
+                    Some(c) => picked_object(&c.mask, seg),
+                    None => picked_object(&logits[k].iter().map(|&l| l > 0.0).collect::<Vec<_>>(), seg),
                 };
-                let picked = picked_object(&mask, split.seg(e.image));
                 let miss = Miss::of(picked, e.target);
                 misses.push(MissRecord {
                     image: e.image,
