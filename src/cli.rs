@@ -140,7 +140,8 @@ pub struct GroundingTrainArgs {
     /// for a fresh run).
     #[arg(long)]
     pub minutes: Option<f64>,
-    /// Train a fixed number of steps instead of a time budget.
+    /// Train a fixed number of steps instead of a time budget (a resumed run of steps goes on
+    /// to a larger N, the schedule restarting warm; a smaller one is refused).
     #[arg(long)]
     pub steps: Option<usize>,
     /// The data set's folder.

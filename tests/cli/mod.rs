@@ -647,6 +647,25 @@ fn a_grounding_run_with_init_starts_from_the_models_weights_and_tokenizer() {
     );
     let o = budgeted(&[]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // A run of a fixed number of steps resumed with more goes on to them; with fewer it is
+    // refused, naming the state file.
+    let stepped = |steps: &str| {
+        let args = ["train", "grounding", "--data", &data, "--batch", "2", "--train-limit", "4", "--steps", steps];
+        graspbench(&[&args[..], &["--work", &path("w8"), "--out", &path("m8")]].concat())
+    };
+    let step_of = || -> u64 {
+        let state = std::fs::read(dir.path().join("w8/state.json")).unwrap();
+        serde_json::from_slice::<serde_json::Value>(&state).unwrap()["step"].as_u64().unwrap()
+    };
+    assert!(stepped("1").status.success());
+    assert_eq!(step_of(), 1);
+    let o = stepped("3");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(step_of(), 3);
+    let o = stepped("2");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("state.json: the run is 3 steps and --steps 2 is less"), "{}", stderr(&o));
+    assert_eq!(step_of(), 3);
     // A run started from a model of another configuration resumes with its --init only.
     train(&path("w6"), &path("m6"), &["--dyt-gamma", "2"]);
     train(&path("w7"), &path("m7"), &["--init", &path("m6")]);

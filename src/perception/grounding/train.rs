@@ -342,6 +342,20 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
                 state.done = false;
             }
         }
+        // Likewise a run of a fixed number of steps resumed with a larger --steps (it used to
+        // keep its own count and stop at once).
+        if let (Some(wanted), Some(total)) = (opts.steps, state.total_steps) {
+            anyhow::ensure!(
+                wanted >= total,
+                "{}: the run is {total} steps and --steps {wanted} is less (a resumed run's budget can only grow): \
+                 pass --steps {total} or more, or another --work folder",
+                files.state.display(),
+            );
+            if wanted > total {
+                state.total_steps = Some(wanted);
+                state.done = false;
+            }
+        }
         state
     } else {
         TrainState {
