@@ -342,8 +342,8 @@ pub fn train(opts: &TrainOptions) -> anyhow::Result<Trained> {
                 state.done = false;
             }
         }
-        // Likewise a run of a fixed number of steps resumed with a larger --steps (it used to
-        // keep its own count and stop at once).
+        // Likewise a run of a fixed number of steps resumed with a larger --steps goes on to
+        // it, and a smaller count is refused.
         if let (Some(wanted), Some(total)) = (opts.steps, state.total_steps) {
             anyhow::ensure!(
                 wanted >= total,
