@@ -58,20 +58,31 @@ pub fn report_markdown(r: &SplitReport) -> String {
         "# Grasp detection, split `{s}`: {} scenes, {} views (graspnetAPI protocol, friction-closure labels)\n\n",
         r.scenes, r.views
     );
-    out += "Table 2 analogue\n\n";
+    let se = &r.standard_error;
+    out += "Table 2 analogue (AP with its standard error over the scenes)\n\n";
     out += "| method | AP | AP0.8 | AP0.4 | params | ms / view |\n|---|---:|---:|---:|---:|---:|\n";
     out += &format!(
-        "| {} | {:.2} | {:.2} | {:.2} | {} | {:.1} |\n\n",
+        "| {} | {:.2} ± {:.2} | {:.2} | {:.2} | {} | {:.1} |\n\n",
         r.method.name(),
         r.ap.ap,
+        se.ap,
         r.ap.ap_08,
         r.ap.ap_04,
         r.parameters,
         r.median_ms
     );
-    out += "Table 3 analogue (width < 0.04 / 0.04-0.07 / >= 0.07 m)\n\n";
+    out += "Table 3 analogue (width < 0.04 / 0.04-0.07 / >= 0.07 m; ± the standard error over the scenes)\n\n";
     out += "| method | APs | APm | APl |\n|---|---:|---:|---:|\n";
-    out += &format!("| {} | {:.2} | {:.2} | {:.2} |\n\n", r.method.name(), r.scale[0].ap, r.scale[1].ap, r.scale[2].ap);
+    out += &format!(
+        "| {} | {:.2} ± {:.2} | {:.2} ± {:.2} | {:.2} ± {:.2} |\n\n",
+        r.method.name(),
+        r.scale[0].ap,
+        se.scale[0],
+        r.scale[1].ap,
+        se.scale[1],
+        r.scale[2].ap,
+        se.scale[2]
+    );
     let g = &r.grades;
     out += &format!(
         "Graded grasps per view: {:.1}; of all graded: {} hold, {} collide, {} empty, {} match no label.",

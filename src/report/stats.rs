@@ -1,4 +1,5 @@
-//! Statistics of success rates: Wilson score intervals and a one-sided exact test of a drop.
+//! Statistics of success rates and means: Wilson score intervals, a one-sided exact test of a
+//! drop, and the standard error of a mean.
 
 /// The Wilson score interval of `successes` out of `trials` at normal quantile `z`
 /// (1.96 for 95 %). Returns `[0, 1]` for no trials.
@@ -34,6 +35,18 @@ pub fn fisher_one_sided_lower(candidate: (usize, usize), baseline: (usize, usize
         p += (ln_choose(n1, x) + ln_choose(n2, k - x) - ln_denominator).exp();
     }
     p.min(1.0)
+}
+
+/// The standard error of the mean of `values`: the sample standard deviation (n - 1) over
+/// the square root of n; 0 for fewer than two values.
+pub fn standard_error(values: &[f64]) -> f64 {
+    let n = values.len();
+    if n < 2 {
+        return 0.0;
+    }
+    let mean = values.iter().sum::<f64>() / n as f64;
+    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+    (variance / n as f64).sqrt()
 }
 
 fn ln_choose(n: usize, k: usize) -> f64 {
@@ -76,6 +89,15 @@ mod tests {
         // Large samples: a 1-point drop over 10,000 trials is significant.
         assert!(fisher_one_sided_lower((9400, 10000), (9500, 10000)) < 0.01);
         assert!(fisher_one_sided_lower((9500, 10000), (9500, 10000)) > 0.4);
+    }
+
+    #[test]
+    fn standard_error_by_hand() {
+        // Values 1, 2, 3, 4: mean 2.5, sample variance 5/3, standard error sqrt(5/12).
+        assert!((standard_error(&[1.0, 2.0, 3.0, 4.0]) - (5.0f64 / 12.0).sqrt()).abs() < 1e-12);
+        assert_eq!(standard_error(&[7.0; 5]), 0.0);
+        assert_eq!(standard_error(&[3.0]), 0.0);
+        assert_eq!(standard_error(&[]), 0.0);
     }
 
     #[test]

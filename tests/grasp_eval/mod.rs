@@ -172,4 +172,13 @@ fn on_seen_scenes_oracle_beats_analytic_beats_random() {
     let aps = (oracle.ap.ap, analytic.ap.ap, random.ap.ap);
     assert!(aps.0 > aps.1 && aps.1 > aps.2, "oracle, analytic, random AP: {aps:?}");
     assert!(aps.2 < 5.0, "random AP {}", aps.2);
+    // One scene: its own scores are the split's, with no spread to report.
+    for r in [&oracle, &analytic, &random] {
+        assert_eq!(r.per_scene.len(), 1);
+        assert!((r.per_scene[0].ap - r.ap.ap).abs() < 1e-9);
+        for c in 0..3 {
+            assert!((r.per_scene[0].scale[c] - r.scale[c].ap).abs() < 1e-9);
+        }
+        assert_eq!(r.standard_error.ap, 0.0);
+    }
 }

@@ -22,6 +22,7 @@ use crate::perception::grasp::labels::{LabelParams, ObjectLabels};
 use crate::perception::grasp::learned::detector::LearnedDetector;
 use crate::perception::grasp::learned::model::GraspModel;
 use crate::perception::grasp::surface_points::SurfacePoints;
+use crate::report::stats::standard_error;
 use crate::rng::{Stream, trial_rng};
 use crate::scene::view::{MeshCache, render_scene};
 use crate::sensor::{Frame, Lighting, NoiseConfig, PointCloud, RayGrid, Renderer};
@@ -163,6 +164,35 @@ pub struct GradeCounts {
     pub holds: usize,
 }
 
+/// One scene's scores: the means over its views, percent (all six coefficients).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SceneScores {
+    /// The scene's index in the split (its seed stream).
+    pub index: usize,
+    /// AP.
+    pub ap: f64,
+    /// APs, APm, APl.
+    pub scale: [f64; 3],
+}
+
+/// Standard errors of a split's scores over its scenes, percentage points. The scene is the
+/// unit: its views share its objects and placement, so they are not independent draws.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SceneStandardErrors {
+    /// Of AP.
+    pub ap: f64,
+    /// Of APs, APm, APl.
+    pub scale: [f64; 3],
+}
+
+impl SceneStandardErrors {
+    /// The standard errors of the means of `scenes`' scores.
+    pub fn of(scenes: &[SceneScores]) -> Self {
+        let of = |f: &dyn Fn(&SceneScores) -> f64| standard_error(&scenes.iter().map(f).collect::<Vec<_>>());
+        Self { ap: of(&|s| s.ap), scale: std::array::from_fn(|c| of(&|s| s.scale[c])) }
+    }
+}
+
 /// A split's results for one detector: the analogues of the paper's Tables 2 and 3.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SplitReport {
@@ -178,6 +208,11 @@ pub struct SplitReport {
     pub ap: ApScores,
     /// APs, APm, APl.
     pub scale: [ApScores; 3],
+    /// The standard errors of AP and APs / APm / APl over the scenes.
+    pub standard_error: SceneStandardErrors,
+    /// Each scene's AP and APs / APm / APl, for paired comparisons of two detectors on the
+    /// same scenes (every scene has the same views, so their mean is the split's score).
+    pub per_scene: Vec<SceneScores>,
     /// Trained parameters.
     pub parameters: usize,
     /// Median milliseconds of the detector per view.
@@ -203,7 +238,9 @@ pub fn evaluate_scenes(
     let mut ms = Vec::new();
     let mut grades = GradeCounts::default();
     let mut graded = 0usize;
+    let mut per_scene = Vec::with_capacity(scenes.len());
     for scene in scenes {
+        let first_view = tables.len();
         let objects = data.eval_objects(scene);
         let view = EvalView { scene: &scene.scene, objects: &objects, gripper, settings: *settings };
         for v in 0..scene.cameras.len() {
@@ -227,6 +264,11 @@ pub fn evaluate_scenes(
                 scale[c].push(t);
             }
         }
+        per_scene.push(SceneScores {
+            index: scene.index,
+            ap: average_precision(&tables[first_view..]).ap,
+            scale: std::array::from_fn(|c| average_precision(&scale[c][first_view..]).ap),
+        });
     }
     ms.sort_by(f64::total_cmp);
     let views = tables.len();
@@ -237,6 +279,8 @@ pub fn evaluate_scenes(
         views,
         ap: average_precision(&tables),
         scale: std::array::from_fn(|c| average_precision(&scale[c])),
+        standard_error: SceneStandardErrors::of(&per_scene),
+        per_scene,
         parameters: match (method, learned) {
             (EvalMethod::Learned, Some(d)) => GraspModel::parameter_count(&d.varmap),
             _ => 0,
