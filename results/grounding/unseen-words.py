@@ -11,9 +11,9 @@ after it, and those are words of the training forms). A phrase with a word that 
 expression has is "content-unseen": a model trained from scratch on the training split has
 never been told what that word refers to (strawberry, bottle, pen, tuna ...).
 
-Prints, by object split, how many expressions are content-unseen and how many of each kind
-the model found, and the split's TD bound if everything else were found, and what the rest would need for GOAL_TD
-(default 80, issue 7's goal for testB).
+Prints, by object split, how many expressions are content-unseen or not and how many of each
+the model found; then the split's TD bound if every other expression were found, and the TD
+the others would need for GOAL_TD (default 80, issue 7's goal for testB).
 """
 
 import collections
@@ -51,7 +51,8 @@ def main():
         unseen = [w for w in phrase_words(e["text"]) if w not in seen]
         words.update(unseen)
         found = (e["image"], e["text"]) not in missed
-        for key in [("unseen" if unseen else "seen", e["object_split"]), ("unseen" if unseen else "seen", "all")]:
+        label = "unseen" if unseen else "seen"
+        for key in [(label, e["object_split"]), (label, "all")]:
             table[key][0] += 1
             table[key][1] += found
 
